@@ -1,0 +1,155 @@
+"""Rigid-body dynamics of the dry arm: M(q), C(q, q̇), G(q).
+
+M is assembled from link Jacobians. C comes from the Christoffel symbols of M,
+applied to vectors by automatic differentiation (two jvps and one gradient of M),
+so Ṁ - 2C is skew-symmetric without ever forming the (6, 6, 6) tensor.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._arm import NUM_JOINTS, Arm
+from ._kinematics import angular_jacobians, link_frames, point_jacobians
+
+
+class CylinderGeometry(NamedTuple):
+    """Per-cylinder geometry in its link's frame.
+
+    Attributes:
+        length: (K,) axis lengths, m.
+        axis: (K, 3) unit axis directions.
+        area: (K,) cross-section areas, m^2.
+        volume: (K,) volumes, m^3.
+    """
+
+    length: jax.Array
+    axis: jax.Array
+    area: jax.Array
+    volume: jax.Array
+
+
+def cylinder_geometry(arm: Arm) -> CylinderGeometry:
+    span = arm.cylinder_end - arm.cylinder_start
+    length = jnp.linalg.norm(span, axis=-1)
+    area = jnp.pi * arm.cylinder_diameter**2 / 4
+    return CylinderGeometry(length, span / length[:, None], area, area * length)
+
+
+class LinkInertia(NamedTuple):
+    """Mass properties of the six links, each in its own frame.
+
+    Attributes:
+        mass: (6,) kg.
+        com: (6, 3) centre of mass, m.
+        inertia: (6, 3, 3) inertia tensor about the centre of mass, kg m^2.
+    """
+
+    mass: jax.Array
+    com: jax.Array
+    inertia: jax.Array
+
+
+def _link_sum(arm: Arm, per_cylinder: jax.Array) -> jax.Array:
+    """Sums a per-cylinder quantity over the cylinders of each link."""
+    onehot = np.eye(NUM_JOINTS)[np.asarray(arm.cylinder_link)]  # (K, 6), static
+    return jnp.tensordot(jnp.asarray(onehot.T, per_cylinder.dtype), per_cylinder, axes=1)
+
+
+def link_inertia(arm: Arm) -> LinkInertia:
+    """Mass, centre of mass and inertia of each link from its solid cylinders."""
+    geo = cylinder_geometry(arm)
+    mass_k = arm.link_density * geo.volume
+    com_k = 0.5 * (arm.cylinder_start + arm.cylinder_end)
+    radius2 = (arm.cylinder_diameter / 2) ** 2
+    eye = jnp.eye(3, dtype=arm.dtype)
+    outer = geo.axis[:, :, None] * geo.axis[:, None, :]
+    transverse = (3 * radius2 + geo.length**2) / 12
+    inertia_k = mass_k[:, None, None] * (
+        transverse[:, None, None] * (eye - outer) + (radius2 / 2)[:, None, None] * outer
+    )
+    mass = _link_sum(arm, mass_k)
+    com = _link_sum(arm, mass_k[:, None] * com_k) / mass[:, None]
+    offset = com_k - com[np.asarray(arm.cylinder_link)]  # parallel-axis shift
+    shift = mass_k[:, None, None] * (
+        jnp.sum(offset**2, -1)[:, None, None] * eye - offset[:, :, None] * offset[:, None, :]
+    )
+    return LinkInertia(mass, com, _link_sum(arm, inertia_k + shift))
+
+
+def com_jacobians(frames: jax.Array, inertia: LinkInertia) -> jax.Array:
+    """(6, 3, 6) position Jacobians of the six links' centres of mass."""
+    com_world = jnp.einsum("lij,lj->li", frames[:, :3, :3], inertia.com) + frames[:, :3, 3]
+    return point_jacobians(frames, com_world, tuple(range(NUM_JOINTS)))
+
+
+def mass_matrix_from_frames(frames: jax.Array, inertia: LinkInertia, com_jac: jax.Array):
+    """M = Σ_i m_i Jv_iᵀ Jv_i + Jw_iᵀ R_i I_i R_iᵀ Jw_i over the links."""
+    jw = angular_jacobians(frames)
+    rot = frames[:, :3, :3]
+    inertia_world = rot @ inertia.inertia @ jnp.swapaxes(rot, 1, 2)
+    translational = jnp.einsum("l,lai,laj->ij", inertia.mass, com_jac, com_jac)
+    rotational = jnp.einsum("lai,lab,lbj->ij", jw, inertia_world, jw)
+    return translational + rotational
+
+
+def gravity_from_jacobians(arm: Arm, inertia: LinkInertia, com_jac: jax.Array):
+    return arm.gravity * jnp.einsum("l,li->i", inertia.mass, com_jac[:, 2, :])
+
+
+def mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) rigid-body mass matrix M(q) of the dry arm."""
+    with jax.named_scope("mass_matrix"):
+        frames = link_frames(arm, q)
+        inertia = link_inertia(arm)
+        return mass_matrix_from_frames(frames, inertia, com_jacobians(frames, inertia))
+
+
+def gravity(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) gravity torque G(q) = dV/dq of the dry arm (buoyancy not included)."""
+    with jax.named_scope("gravity"):
+        frames = link_frames(arm, q)
+        inertia = link_inertia(arm)
+        return gravity_from_jacobians(arm, inertia, com_jacobians(frames, inertia))
+
+
+def christoffel_product(
+    inertia_fn: Callable[[jax.Array], jax.Array], q: jax.Array, qd: jax.Array, v: jax.Array
+) -> jax.Array:
+    """C(q, q̇) v for the Christoffel-symbol C of an inertia matrix function.
+
+    (C v)_k = sum_ij Γ_ijk q̇_i v_j with Γ_ijk = ½(∂_i M_kj + ∂_j M_ki - ∂_k M_ij), i.e.
+    C v = ½ [ (∂M·q̇) v + (∂M·v) q̇ - ∇_q (q̇ᵀ M v) ]. With v = q̇ it is Ṁq̇ - ½∇(q̇ᵀMq̇).
+
+    Args:
+        inertia_fn: q -> (6, 6) symmetric inertia matrix.
+        q, qd, v: (6,) configuration, velocity, and the vector C is applied to.
+
+    Returns:
+        (6,) C(q, q̇) v.
+    """
+    dm_qd = jax.jvp(inertia_fn, (q,), (qd,))[1]
+    dm_v = jax.jvp(inertia_fn, (q,), (v,))[1]
+    grad = jax.grad(lambda q_: qd @ inertia_fn(q_) @ v)(q)
+    return 0.5 * (dm_qd @ v + dm_v @ qd - grad)
+
+
+def coriolis_matrix(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6, 6) Coriolis and centrifugal matrix C(q, q̇) from Christoffel symbols.
+
+    Ṁ - 2C is skew-symmetric. For C applied to one vector, `coriolis_product`
+    is cheaper than forming the matrix.
+    """
+    eye = jnp.eye(NUM_JOINTS, dtype=q.dtype)
+    columns = jax.vmap(lambda v: coriolis_product(arm, q, qd, v))(eye)
+    return columns.T
+
+
+def coriolis_product(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array) -> jax.Array:
+    """(6,) C(q, q̇) v of the dry rigid body, without forming C."""
+    with jax.named_scope("coriolis"):
+        return christoffel_product(lambda q_: mass_matrix(arm, q_), q, qd, v)

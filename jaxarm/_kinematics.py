@@ -1,0 +1,171 @@
+"""Forward kinematics, Jacobians and damped-Newton inverse kinematics."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._arm import NUM_JOINTS, Arm
+
+
+def _dh_transform(alpha, a, d, theta):
+    """Modified D-H: RotX(alpha) TransX(a) RotZ(theta) TransZ(d)."""
+    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
+    ct, st = jnp.cos(theta), jnp.sin(theta)
+    zero, one = jnp.zeros_like(theta), jnp.ones_like(theta)
+    return jnp.stack(
+        [
+            jnp.stack([ct, -st, zero, a]),
+            jnp.stack([st * ca, ct * ca, -sa, -sa * d]),
+            jnp.stack([st * sa, ct * sa, ca, ca * d]),
+            jnp.stack([zero, zero, zero, one]),
+        ]
+    )
+
+
+def link_frames(arm: Arm, q: jax.Array) -> jax.Array:
+    """Poses of the six link frames in the base frame.
+
+    Args:
+        arm: the arm.
+        q: (6,) joint angles, rad.
+
+    Returns:
+        (6, 4, 4) homogeneous transforms; frame i rotates about its z axis with joint i.
+    """
+    with jax.named_scope("link_frames"):
+        frames = []
+        pose = jnp.eye(4, dtype=q.dtype)
+        for i in range(NUM_JOINTS):  # unrolled: six small matmuls beat a scan
+            alpha, a, d = arm.dh[i]
+            pose = pose @ _dh_transform(alpha, a, d, q[i])
+            frames.append(pose)
+        return jnp.stack(frames)
+
+
+def forward_kinematics(arm: Arm, q: jax.Array) -> jax.Array:
+    """End-effector pose (origin and axes of frame 6).
+
+    Args:
+        arm: the arm.
+        q: (6,) joint angles, rad.
+
+    Returns:
+        (4, 4) homogeneous transform in the base frame.
+    """
+    return link_frames(arm, q)[-1]
+
+
+# mask[i, j] = 1 where joint j moves link i (j <= i).
+_CHAIN_MASK = np.tril(np.ones((NUM_JOINTS, NUM_JOINTS)))
+
+
+def point_jacobians(frames: jax.Array, points: jax.Array, links) -> jax.Array:
+    """Position Jacobians of points fixed to links.
+
+    Args:
+        frames: (6, 4, 4) link frames from `link_frames`.
+        points: (N, 3) points in the base frame.
+        links: static (N,) index of the link each point is fixed to.
+
+    Returns:
+        (N, 3, 6): column j is z_j x (p - o_j) where joint j moves the point, else 0.
+    """
+    axes, origins = frames[:, :3, 2], frames[:, :3, 3]
+    lever = points[:, None, :] - origins[None, :, :]  # (N, 6, 3)
+    cols = jnp.cross(axes[None, :, :], lever)  # (N, 6, 3)
+    mask = jnp.asarray(_CHAIN_MASK[np.asarray(links)], dtype=points.dtype)  # (N, 6)
+    return jnp.swapaxes(cols * mask[:, :, None], 1, 2)
+
+
+def angular_jacobians(frames: jax.Array) -> jax.Array:
+    """(6, 3, 6) angular-velocity Jacobians of the six links."""
+    axes = frames[:, :3, 2]  # (6, 3)
+    mask = jnp.asarray(_CHAIN_MASK, dtype=frames.dtype)
+    return mask[:, None, :] * axes.T[None, :, :]
+
+
+def position_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
+    """(3, 6) Jacobian of the end-effector position (origin of frame 6)."""
+    frames = link_frames(arm, q)
+    return point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
+
+
+def geometric_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) geometric Jacobian: rows 0-2 linear velocity of the end effector, 3-5
+    its angular velocity, both in the base frame."""
+    frames = link_frames(arm, q)
+    linear = point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
+    return jnp.concatenate([linear, angular_jacobians(frames)[-1]], axis=0)
+
+
+def jacobian_dot_qdot(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6,) J̇(q, q̇) q̇: the end effector's linear and angular acceleration at q̈ = 0."""
+    return jax.jvp(lambda q_: geometric_jacobian(arm, q_) @ qd, (q,), (qd,))[1]
+
+
+def pose_error(pose: jax.Array, target: jax.Array) -> jax.Array:
+    """(6,) target minus pose: position difference and rotation error (sin(angle)·axis).
+
+    The rotation part is vee of the skew part of R_target R^T; it vanishes at the
+    target and its rate is the angular velocity near it.
+    """
+    r = target[:3, :3] @ pose[:3, :3].T
+    rot = 0.5 * jnp.stack([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return jnp.concatenate([target[:3, 3] - pose[:3, 3], rot])
+
+
+class IKResult(NamedTuple):
+    """Inverse kinematics solution.
+
+    Attributes:
+        q: (6,) joint angles, rad.
+        residual: () norm of `pose_error` at q (m and rad mixed).
+    """
+
+    q: jax.Array
+    residual: jax.Array
+
+
+def inverse_kinematics(
+    arm: Arm,
+    target_pose: jax.Array,
+    q_init: jax.Array,
+    *,
+    iterations: int = 30,
+    damping: float = 1e-3,
+) -> IKResult:
+    """Damped Newton (Levenberg-Marquardt with fixed damping) on the full pose.
+
+    A fixed iteration count keeps it a scan: it jits, vmaps and differentiates.
+
+    Args:
+        arm: the arm.
+        target_pose: (4, 4) desired end-effector pose.
+        q_init: (6,) starting guess.
+        iterations: Newton steps (static).
+        damping: lambda in dq = J^T (J J^T + lambda^2 I)^-1 e.
+
+    Returns:
+        `IKResult` with the solution and its residual.
+    """
+
+    def newton(q, _):
+        frames = link_frames(arm, q)
+        jac = jnp.concatenate(
+            [
+                point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0],
+                angular_jacobians(frames)[-1],
+            ]
+        )
+        err = pose_error(frames[-1], target_pose)
+        lhs = jac @ jac.T + damping**2 * jnp.eye(6, dtype=q.dtype)
+        return q + jac.T @ jnp.linalg.solve(lhs, err), None
+
+    with jax.named_scope("inverse_kinematics"):
+        q, _ = jax.lax.scan(newton, q_init, None, length=iterations)
+        residual = jnp.linalg.norm(pose_error(forward_kinematics(arm, q), target_pose))
+        return IKResult(q, residual)

@@ -1,0 +1,170 @@
+"""The plant of Eq. (1): every term at one state, forward dynamics, RK4."""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ._arm import NUM_JOINTS, Arm
+from ._dynamics import (
+    com_jacobians,
+    gravity_from_jacobians,
+    link_inertia,
+    mass_matrix_from_frames,
+)
+from ._hydro import _added_mass, _drag, added_mass_velocity_torque, strips
+from ._kinematics import link_frames, point_jacobians
+
+
+class PlantTerms(NamedTuple):
+    """Every term of Eq. (1) at one state (q, q̇), computed once and shared by the
+    plant and the controller's nominal model.
+
+    Attributes:
+        mass: (6, 6) rigid-body M(q).
+        added_mass: (6, 6) added-mass M_A(q).
+        coriolis: (6,) C(q, q̇) q̇ of the rigid body.
+        coriolis_reference: (6,) C(q, q̇) v for the extra vector v (zeros if none).
+        added_mass_velocity: (6,) the added-mass torque at q̈ = 0.
+        gravity: (6,) G(q).
+        buoyancy: (6,) buoyancy torque.
+        drag: (6,) drag torque.
+        position: (3,) end-effector position.
+        jacobian: (3, 6) end-effector position Jacobian.
+    """
+
+    mass: jax.Array
+    added_mass: jax.Array
+    coriolis: jax.Array
+    coriolis_reference: jax.Array
+    added_mass_velocity: jax.Array
+    gravity: jax.Array
+    buoyancy: jax.Array
+    drag: jax.Array
+    position: jax.Array
+    jacobian: jax.Array
+
+    def hydrodynamic(self, qdd: jax.Array) -> jax.Array:
+        """(6,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
+        return self.buoyancy + self.drag + self.added_mass @ qdd + self.added_mass_velocity
+
+
+def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
+    """All terms of Eq. (1) at (q, q̇), sharing one kinematic pass.
+
+    The Coriolis products come from one linearization of q -> (M, M_A) and one
+    reverse pass (see `christoffel_product`).
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles and velocities.
+        v: optional (6,) vector for `coriolis_reference` = C(q, q̇) v (the
+            controller's C θ̇_r).
+
+    Returns:
+        `PlantTerms`.
+    """
+    with jax.named_scope("plant_terms"):
+        inertia = link_inertia(arm)
+        lagrangian = arm.added_mass_model == "lagrangian"
+        v = jnp.zeros_like(qd) if v is None else v
+
+        def kinematics(q_):
+            frames = link_frames(arm, q_)
+            com_jac = com_jacobians(frames, inertia)
+            s = strips(arm, frames)
+            mass = mass_matrix_from_frames(frames, inertia, com_jac)
+            added = _added_mass(arm, s)
+            return (mass, added), (frames, com_jac, s)
+
+        (mass, added), lin, (frames, com_jac, s) = jax.linearize(kinematics, q, has_aux=True)
+        (dm_qd, dma_qd) = lin(qd)
+        dm_v, _ = lin(v)
+
+        def energies(q_):
+            m, ma = kinematics(q_)[0]
+            return jnp.stack([qd @ m @ qd, qd @ m @ v, qd @ ma @ qd])
+
+        grads = jax.jacrev(energies)(q)
+        coriolis = dm_qd @ qd - 0.5 * grads[0]
+        coriolis_ref = 0.5 * (dm_qd @ v + dm_v @ qd - grads[1])
+        if lagrangian:
+            added_velocity = dma_qd @ qd - 0.5 * grads[2]
+        else:
+            added_velocity = added_mass_velocity_torque(arm, q, qd)
+        lift = arm.fluid_density * arm.gravity * s.area * s.weight
+        ee = frames[-1:, :3, 3]
+        return PlantTerms(
+            mass=mass,
+            added_mass=added,
+            coriolis=coriolis,
+            coriolis_reference=coriolis_ref,
+            added_mass_velocity=added_velocity,
+            gravity=gravity_from_jacobians(arm, inertia, com_jac),
+            buoyancy=-jnp.einsum("n,ni->i", lift, s.jacobian[:, 2, :]),
+            drag=_drag(arm, s, qd),
+            position=ee[0],
+            jacobian=point_jacobians(frames, ee, (NUM_JOINTS - 1,))[0],
+        )
+
+
+def acceleration(terms: PlantTerms, qd: jax.Array, tau, tau_d, f_ext) -> jax.Array:
+    """q̈ from Eq. (1) given its terms: (M + M_A) q̈ = τ + Jᵀ F - τ_d - C q̇ - G - τ_h(q̈=0)."""
+    with jax.named_scope("solve_acceleration"):
+        rhs = (
+            tau
+            + terms.jacobian.T @ f_ext
+            - tau_d
+            - terms.coriolis
+            - terms.gravity
+            - terms.hydrodynamic(jnp.zeros_like(qd))
+        )
+        factor = jax.scipy.linalg.cho_factor(terms.mass + terms.added_mass)
+        return jax.scipy.linalg.cho_solve(factor, rhs)
+
+
+def forward_dynamics(
+    arm: Arm,
+    q: jax.Array,
+    qd: jax.Array,
+    tau: jax.Array,
+    tau_d: jax.Array | None = None,
+    f_ext: jax.Array | None = None,
+) -> jax.Array:
+    """(6,) joint accelerations q̈ of Eq. (1), water included.
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles (rad) and velocities (rad/s).
+        tau: (6,) joint torques, N m.
+        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        f_ext: (3,) external force at the end effector, base frame, N; default zero.
+
+    Returns:
+        (6,) q̈.
+    """
+    tau_d = jnp.zeros_like(tau) if tau_d is None else tau_d
+    f_ext = jnp.zeros(3, tau.dtype) if f_ext is None else f_ext
+    return acceleration(plant_terms(arm, q, qd), qd, tau, tau_d, f_ext)
+
+
+def rk4_step(f: Callable, t, x, h):
+    """One classical Runge-Kutta step of ẋ = f(t, x) for any pytree x.
+
+    Args:
+        f: (t, x) -> ẋ with the structure of x.
+        t: time; x: state pytree; h: step.
+
+    Returns:
+        x(t + h).
+    """
+    add = lambda a, b, c: jax.tree.map(lambda u, w: u + c * w, a, b)  # noqa: E731
+    k1 = f(t, x)
+    k2 = f(t + h / 2, add(x, k1, h / 2))
+    k3 = f(t + h / 2, add(x, k2, h / 2))
+    k4 = f(t + h, add(x, k3, h))
+    return jax.tree.map(
+        lambda x0, a, b, c, d: x0 + (h / 6) * (a + 2 * b + 2 * c + d), x, k1, k2, k3, k4
+    )
