@@ -1,10 +1,16 @@
 """Strip-theory hydrodynamics: buoyancy, Morison drag and added mass.
 
-Each cylinder is cut into strips at Gauss-Legendre points along its axis. Per unit
-length a strip carries buoyancy ρ g A, drag ½ ρ C_D D |v_n| v_n on the velocity
-normal to the axis, and added mass ρ C_M A on its normal motion. Torques are
-returned as τ_h stands on the left of Eq. (1): the torque the water takes from
-the arm.
+Each cylinder is cut into strips along its axis. Per unit length a strip carries
+buoyancy ρ g A, drag ½ ρ C_D D |v_n| v_n on the velocity normal to the axis, and
+added mass ρ C_M A on its normal motion. Torques are returned as τ_h stands on the
+left of Eq. (1): the torque the water takes from the arm.
+
+Along one cylinder the strip point is p(ξ) = p0 + ξ L e (ξ in [0, 1]), so its
+Jacobian is affine in ξ: J(ξ) = A + ξ B with A the Jacobian at the start and
+B = L ∂J/∂ξ. Buoyancy (degree 1 in ξ) and added mass (degree 2) are therefore
+integrated exactly in closed form, which is what Gauss-Legendre quadrature with
+two or more points gives; drag, |v_n| v_n, is not polynomial and is integrated
+with `arm.quadrature_points` Gauss-Legendre points.
 """
 
 from __future__ import annotations
@@ -15,61 +21,66 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arm import ADDED_MASS_MODELS, Arm
+from ._arm import Arm
 from ._dynamics import christoffel_product, cylinder_geometry
-from ._kinematics import link_frames, point_jacobians
+from ._kinematics import angular_jacobians, link_frames, point_jacobians
 
 
-class Strips(NamedTuple):
-    """Quadrature strips of every cylinder, in the base frame.
+class CylinderJacobians(NamedTuple):
+    """Affine Jacobians J(ξ) = start + ξ·slope of each cylinder's axis, base frame.
 
     Attributes:
-        jacobian: (N, 3, 6) position Jacobian of each strip point.
-        normal_projector: (N, 3, 3) I - e eᵀ for the strip's axis e.
-        weight: (N,) strip length (quadrature weight), m.
-        diameter: (N,) cylinder diameter at the strip, m.
-        area: (N,) cross-section area, m^2.
+        start: (K, 3, 6) position Jacobian of the axis start point.
+        slope: (K, 3, 6) change of the Jacobian from start to end of the axis.
+        axis: (K, 3) unit axis direction.
+        centre_z: (K,) height of the cylinder's centre, m.
     """
 
-    jacobian: jax.Array
-    normal_projector: jax.Array
-    weight: jax.Array
-    diameter: jax.Array
-    area: jax.Array
+    start: jax.Array
+    slope: jax.Array
+    axis: jax.Array
+    centre_z: jax.Array
 
 
-def strips(arm: Arm, frames: jax.Array) -> Strips:
-    """Strip points of all cylinders at the configuration of `frames`."""
-    nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
-    frac = jnp.asarray((nodes + 1) / 2, arm.dtype)  # (P,) on [0, 1]
-    geo = cylinder_geometry(arm)
-    span = arm.cylinder_end - arm.cylinder_start
-    local = arm.cylinder_start[:, None, :] + frac[None, :, None] * span[:, None, :]  # (K,P,3)
-    links = np.repeat(np.asarray(arm.cylinder_link), arm.quadrature_points)
-    rot, origin = frames[links, :3, :3], frames[links, :3, 3]
-    points = jnp.einsum("nij,nj->ni", rot, local.reshape(-1, 3)) + origin
-    axis = jnp.einsum("nij,nj->ni", rot, jnp.repeat(geo.axis, arm.quadrature_points, axis=0))
-    eye = jnp.eye(3, dtype=arm.dtype)
-    weight = jnp.asarray(weights / 2, arm.dtype)[None, :] * geo.length[:, None]
-    return Strips(
-        jacobian=point_jacobians(frames, points, tuple(links)),
-        normal_projector=eye - axis[:, :, None] * axis[:, None, :],
-        weight=weight.reshape(-1),
-        diameter=jnp.repeat(arm.cylinder_diameter, arm.quadrature_points),
-        area=jnp.repeat(geo.area, arm.quadrature_points),
+def cylinder_jacobians(arm: Arm, frames: jax.Array) -> CylinderJacobians:
+    """Per-cylinder affine Jacobians at the configuration of `frames`."""
+    links = arm.cylinder_link
+    rot = jnp.stack([frames[i, :3, :3] for i in links])  # static slices, no gather
+    origin = jnp.stack([frames[i, :3, 3] for i in links])
+    start = jnp.einsum("kij,kj->ki", rot, arm.cylinder_start) + origin
+    span = jnp.einsum("kij,kj->ki", rot, arm.cylinder_end - arm.cylinder_start)
+    jw = angular_jacobians(frames)
+    jw = jnp.stack([jw[i] for i in links])  # (K, 3, 6)
+    # d/dξ (z_j x (p(ξ) - o_j)) = z_j x span = -span x z_j
+    slope = -jnp.cross(span[:, :, None], jw, axis=1)
+    length = jnp.linalg.norm(span, axis=-1)
+    return CylinderJacobians(
+        start=point_jacobians(frames, start, links),
+        slope=slope,
+        axis=span / length[:, None],
+        centre_z=start[:, 2] + 0.5 * span[:, 2],
     )
 
 
-def _strips_at(arm: Arm, q: jax.Array) -> Strips:
-    return strips(arm, link_frames(arm, q))
+def _added_mass(arm: Arm, cyl: CylinderJacobians) -> jax.Array:
+    """M_A = Σ μ ∫₀¹ (A + ξB)ᵀ P (A + ξB) dξ, P = I - eeᵀ and PB = B (B ⊥ e)."""
+    geo = cylinder_geometry(arm)
+    mu = arm.fluid_density * arm.added_mass_coefficient * geo.area * geo.length
+    a, b = cyl.start, cyl.slope
+    ea = jnp.einsum("ki,kij->kj", cyl.axis, a)  # eᵀA
+    ata = jnp.einsum("kai,kaj->kij", a, a) - ea[:, :, None] * ea[:, None, :]
+    atb = jnp.einsum("kai,kaj->kij", a, b)
+    btb = jnp.einsum("kai,kaj->kij", b, b)
+    per = ata + 0.5 * (atb + jnp.swapaxes(atb, 1, 2)) + btb / 3
+    return jnp.einsum("k,kij->ij", mu, per)
 
 
-def buoyancy_torque(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6,) buoyancy torque: ρ g A per unit length upward, integrated over the strips."""
-    with jax.named_scope("buoyancy"):
-        s = _strips_at(arm, q)
-        lift = arm.fluid_density * arm.gravity * s.area * s.weight  # (N,) upward force
-        return -jnp.einsum("n,ni->i", lift, s.jacobian[:, 2, :])
+def _buoyancy(arm: Arm, cyl: CylinderJacobians) -> jax.Array:
+    """Upward ρ g V at each cylinder's centre: the exact integral of the strips."""
+    geo = cylinder_geometry(arm)
+    lift = arm.fluid_density * arm.gravity * geo.volume
+    centre_jac = cyl.start[:, 2, :] + 0.5 * cyl.slope[:, 2, :]
+    return -lift @ centre_jac
 
 
 def _safe_norm(x: jax.Array) -> jax.Array:
@@ -79,30 +90,61 @@ def _safe_norm(x: jax.Array) -> jax.Array:
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
 
 
+def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array) -> jax.Array:
+    """Σ ∫ J(ξ)ᵀ ½ ρ C_D D |v_n| v_n L dξ by Gauss-Legendre on ξ."""
+    nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
+    xi = jnp.asarray((nodes + 1) / 2, qd.dtype)  # (P,)
+    w = jnp.asarray(weights / 2, qd.dtype)
+    geo = cylinder_geometry(arm)
+    va = jnp.einsum("kij,j->ki", cyl.start, qd)
+    va = va - jnp.sum(va * cyl.axis, -1, keepdims=True) * cyl.axis  # normal part
+    vb = jnp.einsum("kij,j->ki", cyl.slope, qd)  # already normal to the axis
+    vn = va[:, None, :] + xi[None, :, None] * vb[:, None, :]  # (K, P, 3)
+    coef = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter * geo.length
+    force = coef[:, None, None] * _safe_norm(vn)[..., None] * vn * w[None, :, None]
+    f0 = jnp.sum(force, axis=1)  # ∫ f dξ
+    f1 = jnp.einsum("p,kpi->ki", xi, force)  # ∫ ξ f dξ
+    return jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
+
+
+def _morison_velocity(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """Σ μ ∫ (A + ξB)ᵀ P (Ȧ + ξḂ) q̇ dξ: Morison's force on the normal acceleration."""
+
+    def velocities(q_):
+        cyl = cylinder_jacobians(arm, link_frames(arm, q_))
+        return cyl.start @ qd, cyl.slope @ qd
+
+    cyl = cylinder_jacobians(arm, link_frames(arm, q))
+    alpha, beta = jax.jvp(velocities, (q,), (qd,))[1]  # (K, 3) bias accelerations
+    alpha = alpha - jnp.sum(alpha * cyl.axis, -1, keepdims=True) * cyl.axis
+    beta = beta - jnp.sum(beta * cyl.axis, -1, keepdims=True) * cyl.axis
+    geo = cylinder_geometry(arm)
+    mu = arm.fluid_density * arm.added_mass_coefficient * geo.area * geo.length
+    f0 = mu[:, None] * (alpha + beta / 2)
+    f1 = mu[:, None] * (alpha / 2 + beta / 3)
+    return jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
+
+
+def _cylinders_at(arm: Arm, q: jax.Array) -> CylinderJacobians:
+    return cylinder_jacobians(arm, link_frames(arm, q))
+
+
+def buoyancy_torque(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) buoyancy torque: ρ g A per unit length upward along every cylinder."""
+    with jax.named_scope("buoyancy"):
+        return _buoyancy(arm, _cylinders_at(arm, q))
+
+
 def drag_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
     """(6,) drag torque: ½ ρ C_D D |v_n| v_n per unit length on the normal velocity."""
     with jax.named_scope("drag"):
-        return _drag(arm, _strips_at(arm, q), qd)
-
-
-def _drag(arm: Arm, s: Strips, qd: jax.Array) -> jax.Array:
-    v = jnp.einsum("nij,j->ni", s.jacobian, qd)
-    vn = jnp.einsum("nij,nj->ni", s.normal_projector, v)
-    force = (0.5 * arm.fluid_density * arm.drag_coefficient * s.diameter * s.weight)[
-        :, None
-    ] * (_safe_norm(vn)[:, None] * vn)
-    return jnp.einsum("nij,ni->j", s.jacobian, force)
-
-
-def _added_mass(arm: Arm, s: Strips) -> jax.Array:
-    mu = arm.fluid_density * arm.added_mass_coefficient * s.area * s.weight
-    return jnp.einsum("n,nai,nab,nbj->ij", mu, s.jacobian, s.normal_projector, s.jacobian)
+        return _drag(arm, _cylinders_at(arm, q), qd)
 
 
 def added_mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6, 6) added-mass inertia M_A(q) = Σ ρ C_M A w Jᵀ (I - eeᵀ) J over the strips."""
+    """(6, 6) added-mass inertia M_A(q) = Σ ∫ ρ C_M A J(ξ)ᵀ (I - eeᵀ) J(ξ) dℓ."""
     with jax.named_scope("added_mass_matrix"):
-        return _added_mass(arm, _strips_at(arm, q))
+        return _added_mass(arm, _cylinders_at(arm, q))
 
 
 def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
@@ -111,7 +153,7 @@ def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Arr
     "lagrangian" (default): the fluid kinetic energy ½ q̇ᵀ M_A q̇ in the Lagrangian,
     giving C_A(q, q̇) q̇ from the Christoffel symbols of M_A; it keeps
     d/dt(M + M_A) - 2(C + C_A) skew and injects no energy.
-    "morison": Morison's force on the normal acceleration, Σ μ Jᵀ P J̇ q̇.
+    "morison": Morison's force on the normal acceleration a_n = P J̇ q̇.
 
     Args:
         arm: the arm.
@@ -120,19 +162,10 @@ def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Arr
     Returns:
         (6,) torque.
     """
-    model = arm.added_mass_model
     with jax.named_scope("added_mass_velocity"):
-        if model == "lagrangian":
-            return christoffel_product(lambda q_: added_mass_matrix(arm, q_), q, qd, qd)
-        if model == "morison":
-            s = _strips_at(arm, q)
-            bias = jax.jvp(
-                lambda q_: jnp.einsum("nij,j->ni", _strips_at(arm, q_).jacobian, qd), (q,), (qd,)
-            )[1]
-            mu = arm.fluid_density * arm.added_mass_coefficient * s.area * s.weight
-            an = jnp.einsum("nij,nj->ni", s.normal_projector, bias)
-            return jnp.einsum("n,nij,ni->j", mu, s.jacobian, an)
-        raise ValueError(f"added-mass model must be one of {ADDED_MASS_MODELS}, got {model!r}")
+        if arm.added_mass_model == "morison":
+            return _morison_velocity(arm, q, qd)
+        return christoffel_product(lambda q_: added_mass_matrix(arm, q_), q, qd, qd)
 
 
 def hydrodynamic_torque(arm: Arm, q: jax.Array, qd: jax.Array, qdd: jax.Array) -> jax.Array:
@@ -146,9 +179,10 @@ def hydrodynamic_torque(arm: Arm, q: jax.Array, qd: jax.Array, qdd: jax.Array) -
         (6,) torque; τ_h(q, q̇, q̈) - τ_h(q, q̇, 0) = M_A(q) q̈.
     """
     with jax.named_scope("hydrodynamic_torque"):
+        cyl = _cylinders_at(arm, q)
         return (
-            buoyancy_torque(arm, q)
-            + drag_torque(arm, q, qd)
-            + added_mass_matrix(arm, q) @ qdd
+            _buoyancy(arm, cyl)
+            + _drag(arm, cyl, qd)
+            + _added_mass(arm, cyl) @ qdd
             + added_mass_velocity_torque(arm, q, qd)
         )

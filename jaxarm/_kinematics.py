@@ -118,6 +118,12 @@ def pose_error(pose: jax.Array, target: jax.Array) -> jax.Array:
     return jnp.concatenate([target[:3, 3] - pose[:3, 3], rot])
 
 
+def pose_matrix(rotation: jax.Array, position: jax.Array) -> jax.Array:
+    """(4, 4) homogeneous transform from a (3, 3) rotation and a (3,) position."""
+    top = jnp.concatenate([rotation, position[:, None]], axis=1)
+    return jnp.concatenate([top, jnp.array([[0, 0, 0, 1]], dtype=position.dtype)], axis=0)
+
+
 class IKResult(NamedTuple):
     """Inverse kinematics solution.
 

@@ -14,7 +14,7 @@ from ._dynamics import (
     link_inertia,
     mass_matrix_from_frames,
 )
-from ._hydro import _added_mass, _drag, added_mass_velocity_torque, strips
+from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
 from ._kinematics import link_frames, point_jacobians
 
 
@@ -74,12 +74,12 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
         def kinematics(q_):
             frames = link_frames(arm, q_)
             com_jac = com_jacobians(frames, inertia)
-            s = strips(arm, frames)
+            cyl = cylinder_jacobians(arm, frames)
             mass = mass_matrix_from_frames(frames, inertia, com_jac)
-            added = _added_mass(arm, s)
-            return (mass, added), (frames, com_jac, s)
+            added = _added_mass(arm, cyl)
+            return (mass, added), (frames, com_jac, cyl)
 
-        (mass, added), lin, (frames, com_jac, s) = jax.linearize(kinematics, q, has_aux=True)
+        (mass, added), lin, (frames, com_jac, cyl) = jax.linearize(kinematics, q, has_aux=True)
         (dm_qd, dma_qd) = lin(qd)
         dm_v, _ = lin(v)
 
@@ -93,8 +93,7 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
         if lagrangian:
             added_velocity = dma_qd @ qd - 0.5 * grads[2]
         else:
-            added_velocity = added_mass_velocity_torque(arm, q, qd)
-        lift = arm.fluid_density * arm.gravity * s.area * s.weight
+            added_velocity = _morison_velocity(arm, q, qd)
         ee = frames[-1:, :3, 3]
         return PlantTerms(
             mass=mass,
@@ -103,8 +102,8 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             coriolis_reference=coriolis_ref,
             added_mass_velocity=added_velocity,
             gravity=gravity_from_jacobians(arm, inertia, com_jac),
-            buoyancy=-jnp.einsum("n,ni->i", lift, s.jacobian[:, 2, :]),
-            drag=_drag(arm, s, qd),
+            buoyancy=_buoyancy(arm, cyl),
+            drag=_drag(arm, cyl, qd),
             position=ee[0],
             jacobian=point_jacobians(frames, ee, (NUM_JOINTS - 1,))[0],
         )
@@ -150,21 +149,28 @@ def forward_dynamics(
     return acceleration(plant_terms(arm, q, qd), qd, tau, tau_d, f_ext)
 
 
-def rk4_step(f: Callable, t, x, h):
-    """One classical Runge-Kutta step of ẋ = f(t, x) for any pytree x.
+def rk4_step(f: Callable, x, h, inputs):
+    """One classical Runge-Kutta step of ẋ = f(u, x) for any pytree state x.
 
     Args:
-        f: (t, x) -> ẋ with the structure of x.
-        t: time; x: state pytree; h: step.
+        f: (u, x) -> ẋ with the structure of x.
+        x: state pytree at the start of the step.
+        h: step length.
+        inputs: (u0, u_half, u1), what f needs at the start, middle and end of the
+            step: the times for a plain ODE, or precomputed references.
 
     Returns:
-        x(t + h).
+        x after one step.
     """
-    add = lambda a, b, c: jax.tree.map(lambda u, w: u + c * w, a, b)  # noqa: E731
-    k1 = f(t, x)
-    k2 = f(t + h / 2, add(x, k1, h / 2))
-    k3 = f(t + h / 2, add(x, k2, h / 2))
-    k4 = f(t + h, add(x, k3, h))
+    u0, u_half, u1 = inputs
+
+    def shifted(k, c):
+        return jax.tree.map(lambda a, b: a + c * b, x, k)
+
+    k1 = f(u0, x)
+    k2 = f(u_half, shifted(k1, h / 2))
+    k3 = f(u_half, shifted(k2, h / 2))
+    k4 = f(u1, shifted(k3, h))
     return jax.tree.map(
         lambda x0, a, b, c, d: x0 + (h / 6) * (a + 2 * b + 2 * c + d), x, k1, k2, k3, k4
     )

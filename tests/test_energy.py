@@ -36,7 +36,7 @@ def simulate(arm, q0, qd0, h=1e-3, steps=10_000):
         return qd, ja.forward_dynamics(arm, q, qd, jnp.zeros(6))
 
     def step(x, _):
-        x = ja.rk4_step(f, 0.0, x, h)
+        x = ja.rk4_step(f, x, h, (0.0, 0.0, 0.0))
         return x, energy(arm, *x)
 
     @jax.jit
