@@ -1,6 +1,27 @@
 """jaxarm: a differentiable, batched simulator of a 6-DOF underwater manipulator."""
 
 from ._arm import Arm as Arm
+from ._cases import CASE_NAMES as CASE_NAMES
+from ._cases import PAPER_TABLE3 as PAPER_TABLE3
+from ._cases import TABLE2 as TABLE2
+from ._cases import Case as Case
+from ._cases import Disturbance as Disturbance
+from ._cases import Gains as Gains
+from ._cases import Nominal as Nominal
+from ._cases import make_gains as make_gains
+from ._cases import paper_case as paper_case
+from ._cases import stack as stack
+from ._closed_loop import LoopState as LoopState
+from ._closed_loop import Metrics as Metrics
+from ._closed_loop import Records as Records
+from ._closed_loop import Reference as Reference
+from ._closed_loop import Rollout as Rollout
+from ._closed_loop import SimConfig as SimConfig
+from ._closed_loop import initial_state as initial_state
+from ._closed_loop import loop_dynamics as loop_dynamics
+from ._closed_loop import make_reference as make_reference
+from ._closed_loop import simulate as simulate
+from ._closed_loop import simulate_batch as simulate_batch
 from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
 from ._dynamics import LinkInertia as LinkInertia
@@ -21,11 +42,16 @@ from ._kinematics import geometric_jacobian as geometric_jacobian
 from ._kinematics import inverse_kinematics as inverse_kinematics
 from ._kinematics import jacobian_dot_qdot as jacobian_dot_qdot
 from ._kinematics import link_frames as link_frames
+from ._kinematics import pose_matrix as pose_matrix
+from ._path import Path as Path
+from ._path import make_path as make_path
+from ._path import paper_path as paper_path
 from ._kinematics import position_jacobian as position_jacobian
 from ._plant import PlantTerms as PlantTerms
 from ._plant import forward_dynamics as forward_dynamics
 from ._plant import plant_terms as plant_terms
 from ._plant import rk4_step as rk4_step
 from ._urdf import to_urdf as to_urdf
+from ._wavelet import Wavelet as Wavelet
 
 __version__ = "0.1.0"

@@ -8,6 +8,7 @@ them); `LoopState` is what evolves.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import NamedTuple
 
@@ -35,26 +36,36 @@ class SimConfig:
             light wrist is stiff; 0.01 s is stable and converged (see README).
         record_interval: sampling time of the records and metrics, s (paper: 0.05).
         time_law: "quintic" (C², at rest at both ends) or "linear".
+        path_duration: time to traverse the path, s; default: the horizon (the
+            paper). A shorter horizon with path_duration=1000 runs the first part
+            of the paper's scenario.
         divergence_bound: a total position error above this (m) marks the run diverged.
         settle_tolerance: error (m) that defines the settling time after the onset.
         smooth_saturation: use tanh everywhere in sat (for gradient-based tuning).
         record: keep the sampled traces (False: metrics only, for large batches).
+        progress: report simulated time to `progress_hook` every 100 records.
     """
 
     horizon: float = 1000.0
     step: float = 0.01
     record_interval: float = 0.05
     time_law: str = "quintic"
+    path_duration: float | None = None
     divergence_bound: float = 1.0
     settle_tolerance: float = 0.005
     smooth_saturation: bool = False
     record: bool = True
+    progress: bool = False
 
     def __post_init__(self):
         for name in ("horizon", "step", "record_interval", "divergence_bound", "settle_tolerance"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"SimConfig.{name} must be a positive number, got {value!r}")
+        if self.path_duration is not None and not (
+            isinstance(self.path_duration, int | float) and self.path_duration > 0
+        ):
+            raise ValueError(f"SimConfig.path_duration must be positive, got {self.path_duration!r}")
         if self.time_law not in ("quintic", "linear"):
             raise ValueError(f"SimConfig.time_law must be 'quintic' or 'linear', got {self.time_law!r}")
         if not _divides(self.step, self.record_interval):
@@ -134,7 +145,8 @@ def make_reference(
     times = np.linspace(0.0, config.horizon, n + 1)
     guess = np.radians(np.asarray(initial_guess_deg, float))
     desired = desired_motion(
-        arm, path, times, config.horizon, rotation=rotation, q_guess=guess, law=config.time_law
+        arm, path, times, config.path_duration or config.horizon, rotation=rotation, q_guess=guess,
+        law=config.time_law,
     )
     residual = np.asarray(desired.residual)
     worst = int(np.argmax(residual))
@@ -153,6 +165,14 @@ def make_reference(
         initial_position=jnp.asarray(initial_position, arm.dtype),
         initial_guess=jnp.asarray(guess, arm.dtype),
     )
+
+
+progress_hook = None  # called with the simulated time(s) when SimConfig.progress is set
+
+
+def _report_progress(t) -> None:
+    if progress_hook is not None:
+        progress_hook(float(np.max(np.asarray(t))))
 
 
 class LoopState(NamedTuple):
@@ -401,6 +421,12 @@ def simulate(
         sig_k = signals(t, state, k)
         error = sig_k.position - reference.position[k]
         acc = _accumulate(acc, config, case.disturbance.onset, t, error, sig_k.f_ext - state.force, sig_k.tau)
+        if config.progress:
+            jax.lax.cond(
+                (k // (2 * sub)) % 100 == 0,
+                lambda: jax.debug.callback(_report_progress, t),
+                lambda: None,
+            )
         record = (
             Records(t, sig_k.position, reference.position[k], sig_k.f_ext, state.force, sig_k.tau, sig_k.surface, state.delta)
             if config.record
@@ -437,3 +463,32 @@ def _finish(acc: _Accumulator, config: SimConfig, case: Case, count: int) -> Met
         torque_variation=acc.variation,
         diverged=diverged,
     )
+
+
+@functools.partial(jax.jit, static_argnames=("config", "batch_arm"))
+def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm):
+    in_axes = (0 if batch_arm else None, 0, None, None, None)
+    return jax.vmap(simulate, in_axes=in_axes)(arm, cases, reference, config, model_arm)
+
+
+def simulate_batch(
+    arm: Arm, cases: Case, reference: Reference, config: SimConfig, model_arm: Arm | None = None
+) -> Rollout:
+    """`simulate` for a batch of cases (and optionally of plants): jit(vmap(simulate)).
+
+    Args:
+        arm: one plant, or a batch of plants with the same leading axis as `cases`.
+        cases: a batch of cases (see `jaxarm.stack`), leading axis B.
+        reference: shared by the batch.
+        config: static settings.
+        model_arm: one arm for the controller's model, shared by the batch
+            (default: each variant's plant).
+
+    Returns:
+        `Rollout` with a leading batch axis on every array.
+    """
+    batch = jax.tree.leaves(cases)[0].shape[0]
+    batch_arm = arm.dh.ndim == 3
+    if batch_arm and arm.dh.shape[0] != batch:
+        raise ValueError(f"{arm.dh.shape[0]} arms for {batch} cases")
+    return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm)

@@ -1,0 +1,106 @@
+"""The `jaxarm` command line: reproduce, sweep, tune, export-urdf."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _enable_x64() -> None:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the CLI runs in float64, as the tests do
+
+
+def _reproduce(args) -> int:
+    from ._closed_loop import SimConfig
+    from ._reproduce import load_gains, parse_cases, reproduce
+
+    cases = parse_cases(args.cases)
+    config = SimConfig(horizon=args.horizon, step=args.step, record_interval=args.record_interval, progress=True)
+    gains = load_gains(args.gains) if args.gains else None
+    result = reproduce(cases, args.out, config, gains=gains, figures=not args.no_figures)
+    with open(f"{args.out}/table3.md") as f:
+        print(f.read())
+    print("Findings:")
+    for line in result["findings"]:
+        print(f"  - {line}")
+    print(f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)")
+    return 0
+
+
+def _export_urdf(args) -> int:
+    from ._arm import paper_arm
+    from ._urdf import to_urdf
+
+    text = to_urdf(paper_arm(link_diameter=args.link_diameter))
+    with open(args.file, "w") as f:
+        f.write(text)
+    print(f"wrote {args.file}")
+    return 0
+
+
+def _sweep(args) -> int:
+    from ._sweep import main as sweep_main
+
+    return sweep_main(args)
+
+
+def _tune(args) -> int:
+    from ._tune import main as tune_main
+
+    return tune_main(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="jaxarm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    rep = sub.add_parser("reproduce", help="run the paper's cases, write Table 3 and figures")
+    rep.add_argument("--cases", default="1,2,3,4,5", help="comma-separated cases (default: all)")
+    rep.add_argument("--out", default="results/reproduce", help="output folder")
+    rep.add_argument("--horizon", type=float, default=1000.0, help="simulated time, s")
+    rep.add_argument("--step", type=float, default=0.01, help="RK4 step, s")
+    rep.add_argument("--record-interval", type=float, default=0.05, help="sampling time, s")
+    rep.add_argument("--gains", help="gains.json from `jaxarm tune` (cases 2-5)")
+    rep.add_argument("--no-figures", action="store_true", help="tables only")
+    rep.set_defaults(run=_reproduce)
+
+    urdf = sub.add_parser("export-urdf", help="write the paper's arm as URDF")
+    urdf.add_argument("file")
+    urdf.add_argument("--link-diameter", type=float, default=0.2)
+    urdf.set_defaults(run=_export_urdf)
+
+    sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep from a TOML config")
+    sw.add_argument("config")
+    sw.add_argument("--variants", type=int, help="variants per controller (overrides the config)")
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--out", default="results/sweep")
+    sw.add_argument("--chunk", type=int, help="variants per compiled batch (overrides the config)")
+    sw.add_argument("--gains", help="gains.json from `jaxarm tune`")
+    sw.set_defaults(run=_sweep)
+
+    tu = sub.add_parser("tune", help="tune gains by gradient through the rollout")
+    tu.add_argument("config")
+    tu.add_argument("--iterations", type=int)
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--out", default="results/tune")
+    tu.set_defaults(run=_tune)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    _enable_x64()
+    try:
+        return args.run(args)
+    except ValueError as err:  # bad input: say what, no traceback
+        print(f"jaxarm {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\njaxarm {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""The closed loop of Section 4: the paper's qualitative results and bad input."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxarm as ja
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ja.paper_arm()
+
+
+def test_bad_input_is_refused_before_compiling():
+    with pytest.raises(ValueError, match="unknown case"):
+        ja.paper_case(6)
+    with pytest.raises(ValueError, match="alpha1"):
+        ja.paper_case(4, alpha1=1.5)
+    with pytest.raises(ValueError, match="alpha3"):
+        ja.paper_case(4, alpha3=0.0)
+    with pytest.raises(ValueError, match="k_r"):
+        ja.paper_case(4, k_r=-1.0)
+    with pytest.raises(ValueError, match="force_gain"):
+        ja.paper_case(4, force_gain=(0.006, 0.0, 0.006))
+    with pytest.raises(ValueError, match="c1"):
+        ja.paper_case(4, c1=0.0)
+    with pytest.raises(ValueError, match="unknown gain"):
+        ja.paper_case(4, kr=3.0)
+    with pytest.raises(ValueError, match="must divide"):
+        ja.SimConfig(step=0.03)
+    with pytest.raises(ValueError, match="must divide"):
+        ja.SimConfig(horizon=10.01)
+    with pytest.raises(ValueError, match="step"):
+        ja.SimConfig(step=-0.01)
+
+
+def test_path_outside_the_workspace_is_refused(arm):
+    far = ja.make_path([("line", (10.72, 0, 1), (30.0, 0, 1))])
+    with pytest.raises(ValueError, match="leaves the workspace"):
+        ja.make_reference(arm, ja.SimConfig(horizon=10.0), far)
+
+
+def test_path_checks_continuity():
+    with pytest.raises(ValueError, match="starts"):
+        ja.make_path([("line", (0, 0, 0), (1, 0, 0)), ("line", (2, 0, 0), (3, 0, 0))])
+    with pytest.raises(ValueError, match="unknown kind"):
+        ja.make_path([("spline", (0, 0, 0), (1, 0, 0))])
+
+
+def test_paper_path_points():
+    path = ja.paper_path()
+    np.testing.assert_allclose(path.length(), 16 + 2 * np.pi)
+    checkpoints = {0.0: (10.72, 0, 1), 4 + np.pi / 2: (9.72, -5, 1), 8 + np.pi: (8.72, 0, 1),
+                   12 + 1.5 * np.pi: (7.72, 5, 1), 16 + 2 * np.pi: (6.72, 0, 1)}  # fmt: skip
+    for sigma, point in checkpoints.items():
+        np.testing.assert_allclose(path.point(jnp.asarray(sigma)), point, atol=1e-12)
+
+
+def test_inverse_kinematics_reaches_the_path(arm):
+    path = ja.paper_path()
+    rotation = jnp.asarray(ja._path.PAPER_ORIENTATION)
+    q = jnp.radians(jnp.asarray(ja._path.PAPER_INITIAL_GUESS_DEG))
+    for sigma in np.linspace(0, float(path.length()), 12):
+        result = ja.inverse_kinematics(arm, ja.pose_matrix(rotation, path.point(jnp.asarray(sigma))), q)
+        assert float(result.residual) < 1e-10
+        q = result.q
+
+
+# One batch of five variants over the paper's 1000 s serves the tests below.
+VARIANTS = ("case1", "case4", "case5", "exact_quiet", "constant_force")
+
+
+@pytest.fixture(scope="module")
+def paper_runs(arm):
+    config = ja.SimConfig()
+    reference = ja.make_reference(arm, config)
+    case1 = ja.paper_case(1)
+    quiet = case1._replace(disturbance=case1.disturbance._replace(
+        torque=jnp.zeros(6), force=jnp.zeros(3)))  # fmt: skip
+    constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
+    batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), quiet, constant])
+    out = ja.simulate_batch(arm, batch, reference, config)
+    return {name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)}
+
+
+def error_norm(records):
+    return np.linalg.norm(records.position - records.desired, axis=1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["case1", "case4", "case5"])
+def test_steady_tracking_and_recovery(paper_runs, name):
+    run = paper_runs[name]
+    t, err = run.records.time, error_norm(run.records)
+    assert not run.metrics.diverged
+    assert err[t >= 150].max() < 5e-3
+    assert err[(t > 50) & (t < 60)].max() > err[(t > 40) & (t < 50)].max()  # the switch-on shows
+    assert err[t >= 80].max() < 5e-3  # back below 5 mm within 30 s of the switch-on
+    assert run.metrics.settling_time < 30.0
+
+
+@pytest.mark.slow
+def test_force_estimate_converges_with_exact_model(paper_runs):
+    run = paper_runs["constant_force"].records
+    late = run.time > 300
+    force_error = np.linalg.norm(run.f_hat - run.f_ext, axis=1)[late]
+    assert force_error.max() < 0.05 * np.linalg.norm([40.0, 50.0, 0.0])
+
+
+@pytest.mark.slow
+def test_exact_model_without_disturbance_drives_s_to_zero(paper_runs):
+    run = paper_runs["exact_quiet"].records
+    late = run.time > 150
+    assert np.abs(run.surface[late]).max() < 1e-3
+    assert np.abs(run.surface[-1]).max() < 1e-5
+    assert error_norm(run)[late].max() < 1e-3
+
+
+@pytest.mark.slow
+def test_batch_equals_single_runs(arm):
+    config = ja.SimConfig(horizon=60.0, path_duration=1000.0)  # past the 50 s switch-on
+    reference = ja.make_reference(arm, config)
+    cases = [ja.paper_case(k) for k in (1, 2, 3, 4, 5)]
+    batch = ja.simulate_batch(arm, ja.stack(cases), reference, config).metrics
+    single = jax.jit(ja.simulate, static_argnums=3)
+    for i, case in enumerate(cases):
+        alone = single(arm, case, reference, config).metrics
+        for field in ("e_x", "e_y", "e_z", "e_f", "peak_torque"):
+            np.testing.assert_allclose(getattr(batch, field)[i], getattr(alone, field), rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_halving_the_step_barely_moves_e_t(arm):
+    results = []
+    for step in (0.01, 0.005):
+        config = ja.SimConfig(horizon=100.0, step=step, path_duration=1000.0)
+        reference = ja.make_reference(arm, config)
+        out = jax.jit(ja.simulate, static_argnums=3)(arm, ja.paper_case(4), reference, config)
+        results.append(float(out.metrics.e_t))
+    assert abs(results[1] - results[0]) < 0.02 * results[1]
