@@ -1,6 +1,8 @@
 """jaxarm: a differentiable, batched simulator of a 6-DOF underwater manipulator."""
 
 from ._arm import Arm as Arm
+from ._arm import make_arm as make_arm
+from ._arm import paper_arm as paper_arm
 from ._cases import CASE_NAMES as CASE_NAMES
 from ._cases import PAPER_TABLE3 as PAPER_TABLE3
 from ._cases import TABLE2 as TABLE2
@@ -22,8 +24,6 @@ from ._closed_loop import loop_dynamics as loop_dynamics
 from ._closed_loop import make_reference as make_reference
 from ._closed_loop import simulate as simulate
 from ._closed_loop import simulate_batch as simulate_batch
-from ._arm import make_arm as make_arm
-from ._arm import paper_arm as paper_arm
 from ._dynamics import LinkInertia as LinkInertia
 from ._dynamics import christoffel_product as christoffel_product
 from ._dynamics import coriolis_matrix as coriolis_matrix
@@ -43,10 +43,10 @@ from ._kinematics import inverse_kinematics as inverse_kinematics
 from ._kinematics import jacobian_dot_qdot as jacobian_dot_qdot
 from ._kinematics import link_frames as link_frames
 from ._kinematics import pose_matrix as pose_matrix
+from ._kinematics import position_jacobian as position_jacobian
 from ._path import Path as Path
 from ._path import make_path as make_path
 from ._path import paper_path as paper_path
-from ._kinematics import position_jacobian as position_jacobian
 from ._plant import PlantTerms as PlantTerms
 from ._plant import forward_dynamics as forward_dynamics
 from ._plant import plant_terms as plant_terms

@@ -76,7 +76,9 @@ _DATA_FIELDS = [
     "gravity",
 ]
 jax.tree_util.register_dataclass(
-    Arm, data_fields=_DATA_FIELDS, meta_fields=["cylinder_link", "quadrature_points", "added_mass_model"]
+    Arm,
+    data_fields=_DATA_FIELDS,
+    meta_fields=["cylinder_link", "quadrature_points", "added_mass_model"],
 )
 
 

@@ -152,7 +152,9 @@ def check_gains(gains: Gains, linear_surface: bool = False) -> None:
         if not np.all(np.isfinite(v)):
             raise ValueError(f"gain {name} is not finite: {v}")
         if name == "force_gain" and v.shape[-1:] != (3,):
-            raise ValueError(f"gain force_gain (diagonal of K_F) must have 3 entries, got shape {v.shape}")
+            raise ValueError(
+                f"gain force_gain (diagonal of K_F) must have 3 entries, got shape {v.shape}"
+            )
         if name in ("c0", "c1", "c2", "phi", "eta_p", "force_gain") and np.any(v <= 0):
             raise ValueError(f"gain {name} must be positive, got {v}")
         if name in ("alpha1", "alpha3") and np.any((v <= 0) | (v > 1)):
@@ -167,7 +169,9 @@ def _draw_dilation(seed: int, dtype) -> jax.Array:
     return jax.random.uniform(jax.random.key(seed), (6, NUM_WAVELETS), dtype=dtype)
 
 
-def paper_case(number: int, *, dtype=None, wavelet_seed: int = WAVELET_SEED, **gain_overrides) -> Case:
+def paper_case(
+    number: int, *, dtype=None, wavelet_seed: int = WAVELET_SEED, **gain_overrides
+) -> Case:
     """Case 1-5 of Section 4.
 
     Case 1: law (13), exact model, τ_d = [2,2,2,4,4,4] N m and F_ext = [40,50,0] N

@@ -17,7 +17,9 @@ def _reproduce(args) -> int:
     from ._reproduce import load_gains, parse_cases, reproduce
 
     cases = parse_cases(args.cases)
-    config = SimConfig(horizon=args.horizon, step=args.step, record_interval=args.record_interval, progress=True)
+    config = SimConfig(
+        horizon=args.horizon, step=args.step, record_interval=args.record_interval, progress=True
+    )
     gains = load_gains(args.gains) if args.gains else None
     result = reproduce(cases, args.out, config, gains=gains, figures=not args.no_figures)
     with open(f"{args.out}/table3.md") as f:
@@ -25,7 +27,9 @@ def _reproduce(args) -> int:
     print("Findings:")
     for line in result["findings"]:
         print(f"  - {line}")
-    print(f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)")
+    print(
+        f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)"
+    )
     return 0
 
 

@@ -19,8 +19,14 @@ import numpy as np
 from ._arm import Arm
 from ._cases import Case
 from ._kinematics import inverse_kinematics, pose_matrix
-from ._path import PAPER_INITIAL_GUESS_DEG, PAPER_INITIAL_POSITION, PAPER_ORIENTATION
-from ._path import Path, desired_motion, paper_path
+from ._path import (
+    PAPER_INITIAL_GUESS_DEG,
+    PAPER_INITIAL_POSITION,
+    PAPER_ORIENTATION,
+    Path,
+    desired_motion,
+    paper_path,
+)
 from ._plant import PlantTerms, acceleration, plant_terms, rk4_step
 from ._smooth import saturation, sig
 from ._wavelet import Wavelet, adaptation, output
@@ -65,16 +71,21 @@ class SimConfig:
         if self.path_duration is not None and not (
             isinstance(self.path_duration, int | float) and self.path_duration > 0
         ):
-            raise ValueError(f"SimConfig.path_duration must be positive, got {self.path_duration!r}")
+            raise ValueError(
+                f"SimConfig.path_duration must be positive, got {self.path_duration!r}"
+            )
         if self.time_law not in ("quintic", "linear"):
-            raise ValueError(f"SimConfig.time_law must be 'quintic' or 'linear', got {self.time_law!r}")
+            raise ValueError(
+                f"SimConfig.time_law must be 'quintic' or 'linear', got {self.time_law!r}"
+            )
         if not _divides(self.step, self.record_interval):
             raise ValueError(
                 f"SimConfig.step={self.step} must divide record_interval={self.record_interval}"
             )
         if not _divides(self.record_interval, self.horizon):
             raise ValueError(
-                f"SimConfig.record_interval={self.record_interval} must divide horizon={self.horizon}"
+                f"SimConfig.record_interval={self.record_interval} must divide "
+                f"horizon={self.horizon}"
             )
 
     @property
@@ -145,7 +156,12 @@ def make_reference(
     times = np.linspace(0.0, config.horizon, n + 1)
     guess = np.radians(np.asarray(initial_guess_deg, float))
     desired = desired_motion(
-        arm, path, times, config.path_duration or config.horizon, rotation=rotation, q_guess=guess,
+        arm,
+        path,
+        times,
+        config.path_duration or config.horizon,
+        rotation=rotation,
+        q_guess=guess,
         law=config.time_law,
     )
     residual = np.asarray(desired.residual)
@@ -238,7 +254,9 @@ def _control(case: Case, config: SimConfig, terms: PlantTerms, state, s, qd_r, q
         return model - f_hat - g.k_r * s - robust - terms.jacobian.T @ state.force
 
 
-def loop_dynamics(arm: Arm, case: Case, config: SimConfig, fs0, inputs, state: LoopState, model_arm=None):
+def loop_dynamics(
+    arm: Arm, case: Case, config: SimConfig, fs0, inputs, state: LoopState, model_arm=None
+):
     """(d state/dt, Signals) of the closed loop at one instant.
 
     Args:
@@ -332,7 +350,9 @@ def _accumulate(acc: _Accumulator, config, onset, t, error, force_error, tau) ->
         sq_error=acc.sq_error + error**2,
         sq_force=acc.sq_force + jnp.sum(force_error**2),
         max_error=jnp.maximum(acc.max_error, norm),
-        max_after_onset=jnp.where(after, jnp.maximum(acc.max_after_onset, norm), acc.max_after_onset),
+        max_after_onset=jnp.where(
+            after, jnp.maximum(acc.max_after_onset, norm), acc.max_after_onset
+        ),
         last_violation=jnp.where(after & (norm > config.settle_tolerance), t, acc.last_violation),
         peak_torque=jnp.maximum(acc.peak_torque, jnp.max(jnp.abs(tau))),
         variation=acc.variation + jnp.sum(jnp.abs(tau - acc.last_tau)),
@@ -364,7 +384,9 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
         dilation=case.dilation0,
         translation=jnp.full((6, m), case.translation0, dtype),
     )
-    return LoopState(start.q, zeros, zeros, zeros, zeros, net, jnp.zeros((), dtype), jnp.zeros(3, dtype))
+    return LoopState(
+        start.q, zeros, zeros, zeros, zeros, net, jnp.zeros((), dtype), jnp.zeros(3, dtype)
+    )
 
 
 def simulate(
@@ -394,7 +416,13 @@ def simulate(
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
     rhs = lambda u, x: loop_dynamics(arm, case, config, fs0, u, x, model_arm)[0]  # noqa: E731
     signals = lambda t, x, k: loop_dynamics(  # noqa: E731
-        arm, case, config, fs0, (t, (reference.q[k], reference.qd[k], reference.qdd[k])), x, model_arm
+        arm,
+        case,
+        config,
+        fs0,
+        (t, (reference.q[k], reference.qd[k], reference.qdd[k])),
+        x,
+        model_arm,
     )[1]
 
     r, sub = config.num_records, config.substeps
@@ -405,7 +433,10 @@ def simulate(
 
     # RK4 inputs per step, (start, middle, end), each (t, (θ_d, θ̇_d, θ̈_d)), shaped (r, sub, ...).
     stages = tuple(
-        (grid(reference.time, o), (grid(reference.q, o), grid(reference.qd, o), grid(reference.qdd, o)))
+        (
+            grid(reference.time, o),
+            (grid(reference.q, o), grid(reference.qd, o), grid(reference.qdd, o)),
+        )
         for o in (0, 1, 2)
     )
 
@@ -420,7 +451,9 @@ def simulate(
         t = reference.time[k]
         sig_k = signals(t, state, k)
         error = sig_k.position - reference.position[k]
-        acc = _accumulate(acc, config, case.disturbance.onset, t, error, sig_k.f_ext - state.force, sig_k.tau)
+        acc = _accumulate(
+            acc, config, case.disturbance.onset, t, error, sig_k.f_ext - state.force, sig_k.tau
+        )
         if config.progress:
             jax.lax.cond(
                 (k // (2 * sub)) % 100 == 0,
@@ -428,7 +461,16 @@ def simulate(
                 lambda: None,
             )
         record = (
-            Records(t, sig_k.position, reference.position[k], sig_k.f_ext, state.force, sig_k.tau, sig_k.surface, state.delta)
+            Records(
+                t,
+                sig_k.position,
+                reference.position[k],
+                sig_k.f_ext,
+                state.force,
+                sig_k.tau,
+                sig_k.surface,
+                state.delta,
+            )
             if config.record
             else None
         )
@@ -437,12 +479,31 @@ def simulate(
     sig0 = signals(reference.time[0], state0, 0)
     error0 = sig0.position - reference.position[0]
     zero = jnp.zeros((), dtype)
-    acc0 = _Accumulator(jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, sig0.tau, jnp.array(True))
-    acc0 = _accumulate(acc0, config, case.disturbance.onset, reference.time[0], error0, sig0.f_ext - state0.force, sig0.tau)
+    acc0 = _Accumulator(
+        jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, sig0.tau, jnp.array(True)
+    )
+    acc0 = _accumulate(
+        acc0,
+        config,
+        case.disturbance.onset,
+        reference.time[0],
+        error0,
+        sig0.f_ext - state0.force,
+        sig0.tau,
+    )
     with jax.named_scope("closed_loop_scan"):
         (_, acc, _), records = jax.lax.scan(outer, (state0, acc0, 0), stages)
     if config.record:
-        first = Records(reference.time[0], sig0.position, reference.position[0], sig0.f_ext, state0.force, sig0.tau, sig0.surface, state0.delta)
+        first = Records(
+            reference.time[0],
+            sig0.position,
+            reference.position[0],
+            sig0.f_ext,
+            state0.force,
+            sig0.tau,
+            sig0.surface,
+            state0.delta,
+        )
         records = jax.tree.map(lambda a, b: jnp.concatenate([a[None], b]), first, records)
     return Rollout(records, _finish(acc, config, case, r + 1))
 

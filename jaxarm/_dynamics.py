@@ -7,7 +7,8 @@ so Ṁ - 2C is skew-symmetric without ever forming the (6, 6, 6) tensor.
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp

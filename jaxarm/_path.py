@@ -89,7 +89,9 @@ def make_path(segments, dtype=None) -> Path:
             normal = normal / np.linalg.norm(normal)
             radial = start - centre
             if abs(radial @ normal) > 1e-9:
-                raise ValueError(f"path segment {k}: arc start is not in the plane normal to its axis")
+                raise ValueError(
+                    f"path segment {k}: arc start is not in the plane normal to its axis"
+                )
             lateral = np.cross(normal, radial)
             rows.append((centre, radial, lateral, sweep))
             first = start
@@ -99,7 +101,10 @@ def make_path(segments, dtype=None) -> Path:
         if np.linalg.norm(rows[-1][1]) == 0 or (kind == "arc" and sweep == 0):
             raise ValueError(f"path segment {k} has zero length")
         if ends and np.linalg.norm(first - ends[-1]) > 1e-6:
-            raise ValueError(f"path segment {k} starts {np.linalg.norm(first - ends[-1]):.3g} m from the end of segment {k - 1}")
+            raise ValueError(
+                f"path segment {k} starts {np.linalg.norm(first - ends[-1]):.3g} m "
+                f"from the end of segment {k - 1}"
+            )
         ends.append(end)
         arcs.append(kind == "arc")
     dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
@@ -176,7 +181,11 @@ def cartesian_reference(path: Path, times, horizon, law: str = "quintic"):
         p, dp, ddp = time_law(t, horizon, law)
         total = path.length()
         x, dx = jax.jvp(path.point, (p * total,), (total * jnp.ones_like(p),))
-        ddx = jax.jvp(lambda s: jax.jvp(path.point, (s,), (jnp.ones_like(s),))[1], (p * total,), (jnp.ones_like(p),))[1]
+        ddx = jax.jvp(
+            lambda s: jax.jvp(path.point, (s,), (jnp.ones_like(s),))[1],
+            (p * total,),
+            (jnp.ones_like(p),),
+        )[1]
         return x, dx * dp, ddx * (total * dp) ** 2 + dx * ddp
 
     return jax.vmap(one)(times)
@@ -241,7 +250,9 @@ def desired_motion(
     return Desired(x, v, q, qd, qdd, residual)
 
 
-def initial_configuration(arm: Arm, position=PAPER_INITIAL_POSITION, rotation=PAPER_ORIENTATION, q_guess=None):
+def initial_configuration(
+    arm: Arm, position=PAPER_INITIAL_POSITION, rotation=PAPER_ORIENTATION, q_guess=None
+):
     """IK for the initial end-effector position with the desired orientation."""
     guess = (
         jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))

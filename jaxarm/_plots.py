@@ -87,13 +87,20 @@ def case_figures(records_by_case: dict, names: dict, out_dir: str) -> list[str]:
     for case, rec in records_by_case.items():
         name = f"case {case}: {names[case]}"
         paths.append(trajectory_3d(rec, name, os.path.join(out_dir, f"case{case}_trajectory.png")))
-        paths.append(errors({f"case {case}": rec}, name, os.path.join(out_dir, f"case{case}_errors.png")))
+        paths.append(
+            errors({f"case {case}": rec}, name, os.path.join(out_dir, f"case{case}_errors.png"))
+        )
         paths.append(force(rec, name, os.path.join(out_dir, f"case{case}_force.png")))
     overlay = {f"case {c}": records_by_case[c] for c in (2, 3, 4) if c in records_by_case}
     if len(overlay) > 1:
         title = "cases 2-4: " + ", ".join(f"{c}" for c in overlay)
         paths.append(errors(overlay, title, os.path.join(out_dir, "cases234_errors.png")))
         paths.append(
-            errors(overlay, title + " (40-120 s)", os.path.join(out_dir, "cases234_errors_zoom.png"), (40, 120))
+            errors(
+                overlay,
+                title + " (40-120 s)",
+                os.path.join(out_dir, "cases234_errors_zoom.png"),
+                (40, 120),
+            )
         )
     return paths

@@ -46,8 +46,14 @@ def run_cases(cases: list[int], config: SimConfig, *, gains=None, show_progress=
     arm = paper_arm(dtype=dtype)
     reference = make_reference(arm, config)
     overrides = gains or {}
-    batch: Case = stack([paper_case(c, dtype=dtype, **(overrides if c != 1 else {})) for c in cases])
-    progress = Progress(config.horizon, f"cases {','.join(map(str, cases))}", "s") if show_progress else None
+    batch: Case = stack(
+        [paper_case(c, dtype=dtype, **(overrides if c != 1 else {})) for c in cases]
+    )
+    progress = (
+        Progress(config.horizon, f"cases {','.join(map(str, cases))}", "s")
+        if show_progress
+        else None
+    )
     _closed_loop.progress_hook = progress.update if progress else None
     try:
         out = simulate_batch(arm, batch, reference, config)
@@ -56,8 +62,12 @@ def run_cases(cases: list[int], config: SimConfig, *, gains=None, show_progress=
         _closed_loop.progress_hook = None
         if progress:
             progress.close()
-    records = {c: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out.records) for i, c in enumerate(cases)}
-    metrics = {c: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out.metrics) for i, c in enumerate(cases)}
+    records = {
+        c: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out.records) for i, c in enumerate(cases)
+    }
+    metrics = {
+        c: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out.metrics) for i, c in enumerate(cases)
+    }
     return records, metrics
 
 
@@ -113,9 +123,10 @@ def findings(rows: list[dict], records: dict) -> list[str]:
                    f"({by[2]['E_t']:.4g} / {by[3]['E_t']:.4g} / {by[4]['E_t']:.4g} m)")  # fmt: skip
     if 4 in by and 5 in by:
         rel = abs(by[5]["E_t"] - by[4]["E_t"]) / by[4]["E_t"]
-        out.append(f"case 5 within 10 % of case 4 in E_t: {'holds' if rel < 0.1 else 'does not hold'} ({100 * rel:.1f} %)")
-        out.append(f"E_f case 5 > case 4: {'holds' if by[5]['E_f'] > by[4]['E_f'] else 'does not hold'} "
-                   f"({by[5]['E_f']:.4g} vs {by[4]['E_f']:.4g} N)")  # fmt: skip
+        verdict = "holds" if rel < 0.1 else "does not hold"
+        out.append(f"case 5 within 10 % of case 4 in E_t: {verdict} ({100 * rel:.1f} %)")
+        verdict = "holds" if by[5]["E_f"] > by[4]["E_f"] else "does not hold"
+        out.append(f"E_f case 5 > case 4: {verdict} ({by[5]['E_f']:.4g} vs {by[4]['E_f']:.4g} N)")
     for c in (2, 3, 4, 5):
         if c in by:
             f_rms = float(np.sqrt(np.mean(np.sum(np.asarray(records[c].f_ext) ** 2, axis=1))))
@@ -123,7 +134,9 @@ def findings(rows: list[dict], records: dict) -> list[str]:
     return out
 
 
-def reproduce(cases: list[int], out_dir: str, config: SimConfig, *, gains=None, figures=True) -> dict:
+def reproduce(
+    cases: list[int], out_dir: str, config: SimConfig, *, gains=None, figures=True
+) -> dict:
     """Runs the cases, writes table3.csv, table3.md, findings.md and the figures.
 
     Returns:

@@ -9,7 +9,9 @@ import jaxarm as ja
 def test_paper_arm_geometry():
     arm = ja.paper_arm()
     # The notes: at q = 0 the end effector is at (5, 0, -6.2) m.
-    np.testing.assert_allclose(ja.forward_kinematics(arm, jnp.zeros(6))[:3, 3], [5, 0, -6.2], atol=1e-12)
+    np.testing.assert_allclose(
+        ja.forward_kinematics(arm, jnp.zeros(6))[:3, 3], [5, 0, -6.2], atol=1e-12
+    )
     lengths = np.linalg.norm(np.asarray(arm.cylinder_end - arm.cylinder_start), axis=1)
     np.testing.assert_allclose(sorted(lengths), sorted([0.3, 5.0, 0.7, 6.4, 0.7, 0.995, 0.3]))
 
@@ -21,7 +23,9 @@ def test_link_inertia_closed_form():
     mass3 = 2700 * np.pi * r**2 * 6.4  # forearm: one solid cylinder along -y3
     np.testing.assert_allclose(inertia.mass[2], mass3)
     np.testing.assert_allclose(inertia.com[2], [0, -3.2, 0], atol=1e-12)
-    expected = np.diag([mass3 * (3 * r**2 + 6.4**2) / 12, mass3 * r**2 / 2, mass3 * (3 * r**2 + 6.4**2) / 12])
+    expected = np.diag(
+        [mass3 * (3 * r**2 + 6.4**2) / 12, mass3 * r**2 / 2, mass3 * (3 * r**2 + 6.4**2) / 12]
+    )
     np.testing.assert_allclose(inertia.inertia[2], expected, atol=1e-9)
 
 

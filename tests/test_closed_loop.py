@@ -63,7 +63,9 @@ def test_inverse_kinematics_reaches_the_path(arm):
     rotation = jnp.asarray(ja._path.PAPER_ORIENTATION)
     q = jnp.radians(jnp.asarray(ja._path.PAPER_INITIAL_GUESS_DEG))
     for sigma in np.linspace(0, float(path.length()), 12):
-        result = ja.inverse_kinematics(arm, ja.pose_matrix(rotation, path.point(jnp.asarray(sigma))), q)
+        result = ja.inverse_kinematics(
+            arm, ja.pose_matrix(rotation, path.point(jnp.asarray(sigma))), q
+        )
         assert float(result.residual) < 1e-10
         q = result.q
 
@@ -82,7 +84,9 @@ def paper_runs(arm):
     constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
     batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), quiet, constant])
     out = ja.simulate_batch(arm, batch, reference, config)
-    return {name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)}
+    return {
+        name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)
+    }
 
 
 def error_norm(records):

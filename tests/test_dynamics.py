@@ -100,7 +100,9 @@ def test_float32_runs_in_float32_and_agrees(arm):
     arm32 = ja.paper_arm(dtype=jnp.float32)
     qs, qds = random_states(10, seed=6)
     f = lambda a, q, qd: ja.forward_dynamics(a, q, qd, jnp.zeros(6, q.dtype))  # noqa: E731
-    out32 = jax.jit(jax.vmap(lambda q, qd: f(arm32, q, qd)))(qs.astype(np.float32), qds.astype(np.float32))
+    out32 = jax.jit(jax.vmap(lambda q, qd: f(arm32, q, qd)))(
+        qs.astype(np.float32), qds.astype(np.float32)
+    )
     out64 = jax.jit(jax.vmap(lambda q, qd: f(arm, q, qd)))(qs, qds)
     assert out32.dtype == jnp.float32
     np.testing.assert_allclose(out32, out64, rtol=2e-2, atol=2e-3 * np.abs(out64).max())

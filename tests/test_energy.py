@@ -13,16 +13,12 @@ def potential(arm, q):
     frames = ja.link_frames(arm, q)
     inertia = ja.link_inertia(arm)
     com_z = jnp.einsum("lj,lj->l", frames[:, 2, :3], inertia.com) + frames[:, 2, 3]
-    s = ja._hydro.strips(arm, frames)
-    nodes, _ = np.polynomial.legendre.leggauss(arm.quadrature_points)
-    frac = (nodes + 1) / 2
-    start, end = arm.cylinder_start, arm.cylinder_end
-    local = start[:, None, :] + frac[None, :, None] * (end - start)[:, None, :]
-    links = np.repeat(np.asarray(arm.cylinder_link), arm.quadrature_points)
-    z = jnp.einsum("nj,nj->n", frames[links, 2, :3], local.reshape(-1, 3)) + frames[links, 2, 3]
-    return arm.gravity * (
-        inertia.mass @ com_z - arm.fluid_density * jnp.sum(s.area * s.weight * z)
-    )
+    links = list(arm.cylinder_link)
+    centre = 0.5 * (arm.cylinder_start + arm.cylinder_end)
+    centre_z = jnp.einsum("kj,kj->k", frames[links, 2, :3], centre) + frames[links, 2, 3]
+    length = jnp.linalg.norm(arm.cylinder_end - arm.cylinder_start, axis=1)
+    volume = jnp.pi * arm.cylinder_diameter**2 / 4 * length
+    return arm.gravity * (inertia.mass @ com_z - arm.fluid_density * volume @ centre_z)
 
 
 def energy(arm, q, qd):

@@ -57,6 +57,41 @@ def test_buoyancy_is_scaled_negative_gravity(arm):
         )
 
 
+def strip_reference(arm, q, qd, points=6):
+    """Independent strips: each Gauss point's position, Jacobian (jacfwd) and bias
+    acceleration (second jvp of its position), cylinder by cylinder."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    out = []
+    for k, link in enumerate(arm.cylinder_link):
+        start, end = arm.cylinder_start[k], arm.cylinder_end[k]
+        length = float(jnp.linalg.norm(end - start))
+        area = np.pi * float(arm.cylinder_diameter[k]) ** 2 / 4
+        for xi, w in zip((nodes + 1) / 2, weights / 2, strict=True):
+            local = start + xi * (end - start)
+
+            def position(q_, local=local, link=link):
+                frame = ja.link_frames(arm, q_)[link]
+                return frame[:3, :3] @ local + frame[:3, 3]
+
+            jac = jax.jacfwd(position)(q)
+            bias = jax.jvp(lambda q_, p=position: jax.jvp(p, (q_,), (qd,))[1], (q,), (qd,))[1]
+            frame = ja.link_frames(arm, q)[link]
+            axis = frame[:3, :3] @ (end - start) / length
+            proj = jnp.eye(3) - jnp.outer(axis, axis)
+            out.append((w * length, area, jac, proj, bias))
+    return out
+
+
+def test_added_mass_matrix_equals_strip_quadrature(arm):
+    rng = np.random.default_rng(8)
+    q, qd = jnp.asarray(rng.normal(size=6)), jnp.asarray(rng.normal(size=6))
+    expected = sum(
+        1025.9 * 0.8 * area * w * jac.T @ proj @ jac
+        for w, area, jac, proj, _ in strip_reference(arm, q, qd)
+    )
+    np.testing.assert_allclose(ja.added_mass_matrix(arm, q), expected, rtol=1e-10, atol=1e-8)
+
+
 def test_morison_and_lagrangian_share_m_a_and_differ_in_velocity_terms(arm):
     morison = ja.paper_arm(added_mass_model="morison")
     rng = np.random.default_rng(6)
@@ -65,18 +100,25 @@ def test_morison_and_lagrangian_share_m_a_and_differ_in_velocity_terms(arm):
     lag = ja.added_mass_velocity_torque(arm, q, qd)
     mor = ja.added_mass_velocity_torque(morison, q, qd)
     assert float(jnp.abs(lag - mor).max()) > 1e-3 * float(jnp.abs(lag).max())
+    # Morison's term is the strips' force on their normal acceleration at q̈ = 0.
+    expected = sum(
+        1025.9 * 0.8 * area * w * jac.T @ proj @ bias
+        for w, area, jac, proj, bias in strip_reference(morison, q, qd)
+    )
+    np.testing.assert_allclose(mor, expected, rtol=1e-9, atol=1e-8)
 
-    # Morison's term is Σ μ Jᵀ P a_n at q̈ = 0: check a_n by finite differences of v_n.
-    def strip_terms(q_):
-        s = ja._hydro.strips(morison, ja.link_frames(morison, q_))
-        return s, jnp.einsum("nij,j->ni", s.jacobian, qd)
 
-    eps = 1e-6
-    s, _ = strip_terms(q)
-    accel = (strip_terms(q + eps * qd)[1] - strip_terms(q - eps * qd)[1]) / (2 * eps)
-    mu = 1025.9 * 0.8 * s.area * s.weight
-    fd = jnp.einsum("n,nij,njk,nk->i", mu, jnp.swapaxes(s.jacobian, 1, 2), s.normal_projector, accel)
-    np.testing.assert_allclose(mor, fd, rtol=1e-6, atol=1e-6)
+def test_drag_equals_independent_strips(arm):
+    rng = np.random.default_rng(9)
+    q, qd = jnp.asarray(rng.normal(size=6)), jnp.asarray(rng.normal(size=6))
+    expected = 0
+    for w, area, jac, proj, _ in strip_reference(arm, q, qd, points=arm.quadrature_points):
+        vn = proj @ jac @ qd
+        diameter = np.sqrt(4 * area / np.pi)
+        expected = expected + jac.T @ (
+            0.5 * 1025.9 * 1.05 * diameter * w * jnp.linalg.norm(vn) * vn
+        )
+    np.testing.assert_allclose(ja.drag_torque(arm, q, qd), expected, rtol=1e-10, atol=1e-8)
 
 
 def test_lagrangian_added_mass_velocity_is_christoffel_of_m_a(arm):
