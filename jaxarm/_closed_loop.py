@@ -28,7 +28,7 @@ from ._path import (
     paper_path,
 )
 from ._plant import PlantTerms, acceleration, plant_terms, rk4_step
-from ._smooth import saturation, sig
+from ._smooth import safe_sqrt, saturation, sig
 from ._wavelet import Wavelet, adaptation, output
 
 
@@ -344,7 +344,7 @@ class _Accumulator(NamedTuple):
 
 
 def _accumulate(acc: _Accumulator, config, onset, t, error, force_error, tau) -> _Accumulator:
-    norm = jnp.linalg.norm(error)
+    norm = safe_sqrt(jnp.sum(error**2))
     after = t > onset
     return _Accumulator(
         sq_error=acc.sq_error + error**2,
@@ -509,15 +509,15 @@ def simulate(
 
 
 def _finish(acc: _Accumulator, config: SimConfig, case: Case, count: int) -> Metrics:
-    rms = jnp.sqrt(acc.sq_error / count)
+    rms = safe_sqrt(acc.sq_error / count)
     diverged = ~acc.finite | ~(acc.max_error <= config.divergence_bound)
     settle = jnp.maximum(acc.last_violation - case.disturbance.onset, 0.0)
     return Metrics(
         e_x=rms[0],
         e_y=rms[1],
         e_z=rms[2],
-        e_t=jnp.sqrt(jnp.sum(rms**2)),
-        e_f=jnp.sqrt(acc.sq_force / count),
+        e_t=safe_sqrt(jnp.sum(acc.sq_error) / count),
+        e_f=safe_sqrt(acc.sq_force / count),
         max_error_after_onset=acc.max_after_onset,
         settling_time=settle,
         peak_torque=acc.peak_torque,

@@ -24,6 +24,7 @@ import numpy as np
 from ._arm import Arm
 from ._dynamics import christoffel_product, cylinder_geometry
 from ._kinematics import angular_jacobians, link_frames, point_jacobians
+from ._smooth import safe_sqrt
 
 
 class CylinderJacobians(NamedTuple):
@@ -83,13 +84,6 @@ def _buoyancy(arm: Arm, cyl: CylinderJacobians) -> jax.Array:
     return -lift @ centre_jac
 
 
-def _safe_norm(x: jax.Array) -> jax.Array:
-    """|x| along the last axis with gradient 0 (not NaN) at x = 0."""
-    sq = jnp.sum(x * x, axis=-1)
-    positive = sq > 0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, sq, 1.0)), 0.0)
-
-
 def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array) -> jax.Array:
     """Σ ∫ J(ξ)ᵀ ½ ρ C_D D |v_n| v_n L dξ by Gauss-Legendre on ξ."""
     nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
@@ -101,7 +95,12 @@ def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array) -> jax.Array:
     vb = jnp.einsum("kij,j->ki", cyl.slope, qd)  # already normal to the axis
     vn = va[:, None, :] + xi[None, :, None] * vb[:, None, :]  # (K, P, 3)
     coef = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter * geo.length
-    force = coef[:, None, None] * _safe_norm(vn)[..., None] * vn * w[None, :, None]
+    force = (
+        coef[:, None, None]
+        * safe_sqrt(jnp.sum(vn * vn, axis=-1))[..., None]
+        * vn
+        * w[None, :, None]
+    )
     f0 = jnp.sum(force, axis=1)  # ∫ f dξ
     f1 = jnp.einsum("p,kpi->ki", xi, force)  # ∫ ξ f dξ
     return jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)

@@ -88,18 +88,21 @@ def angular_jacobians(frames: jax.Array) -> jax.Array:
     return mask[:, None, :] * axes.T[None, :, :]
 
 
+def end_effector_jacobian(frames: jax.Array) -> jax.Array:
+    """(6, 6) geometric Jacobian of frame 6's origin from the link frames: rows 0-2
+    its linear velocity, rows 3-5 its angular velocity, both in the base frame."""
+    linear = point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
+    return jnp.concatenate([linear, angular_jacobians(frames)[-1]], axis=0)
+
+
 def position_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
     """(3, 6) Jacobian of the end-effector position (origin of frame 6)."""
-    frames = link_frames(arm, q)
-    return point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
+    return end_effector_jacobian(link_frames(arm, q))[:3]
 
 
 def geometric_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6, 6) geometric Jacobian: rows 0-2 linear velocity of the end effector, 3-5
-    its angular velocity, both in the base frame."""
-    frames = link_frames(arm, q)
-    linear = point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
-    return jnp.concatenate([linear, angular_jacobians(frames)[-1]], axis=0)
+    """(6, 6) geometric Jacobian of the end effector (see `end_effector_jacobian`)."""
+    return end_effector_jacobian(link_frames(arm, q))
 
 
 def jacobian_dot_qdot(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
@@ -161,12 +164,7 @@ def inverse_kinematics(
 
     def newton(q, _):
         frames = link_frames(arm, q)
-        jac = jnp.concatenate(
-            [
-                point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0],
-                angular_jacobians(frames)[-1],
-            ]
-        )
+        jac = end_effector_jacobian(frames)
         err = pose_error(frames[-1], target_pose)
         lhs = jac @ jac.T + damping**2 * jnp.eye(6, dtype=q.dtype)
         return q + jac.T @ jnp.linalg.solve(lhs, err), None

@@ -210,6 +210,13 @@ def _joint_reference(arm, rotation, q_start, positions, velocities, acceleration
     return ik.q, qd, qdd, ik.residual
 
 
+def _guess(arm: Arm, q_guess) -> jax.Array:
+    """The IK start: `q_guess` (rad), or the notes' configuration."""
+    if q_guess is None:
+        return jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))
+    return jnp.asarray(q_guess, arm.dtype)
+
+
 def desired_motion(
     arm: Arm,
     path: Path,
@@ -240,11 +247,7 @@ def desired_motion(
     times = jnp.asarray(times, arm.dtype)
     rotation = jnp.asarray(rotation, arm.dtype)
     x, v, a = jax.jit(cartesian_reference, static_argnums=(3,))(path, times, horizon, law)
-    guess = (
-        jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))
-        if q_guess is None
-        else jnp.asarray(q_guess, arm.dtype)
-    )
+    guess = _guess(arm, q_guess)
     first = jax.jit(inverse_kinematics)(arm, pose_matrix(rotation, x[0]), guess)
     q, qd, qdd, residual = _joint_reference(arm, rotation, first.q, x, v, a)
     return Desired(x, v, q, qd, qdd, residual)
@@ -254,10 +257,6 @@ def initial_configuration(
     arm: Arm, position=PAPER_INITIAL_POSITION, rotation=PAPER_ORIENTATION, q_guess=None
 ):
     """IK for the initial end-effector position with the desired orientation."""
-    guess = (
-        jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))
-        if q_guess is None
-        else jnp.asarray(q_guess, arm.dtype)
-    )
+    guess = _guess(arm, q_guess)
     pose = pose_matrix(jnp.asarray(rotation, arm.dtype), jnp.asarray(position, arm.dtype))
     return inverse_kinematics(arm, pose, guess)

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._arm import NUM_JOINTS, Arm
+from ._arm import Arm
 from ._dynamics import (
     com_jacobians,
     gravity_from_jacobians,
@@ -16,7 +16,7 @@ from ._dynamics import (
     mass_matrix_from_frames,
 )
 from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
-from ._kinematics import link_frames, point_jacobians
+from ._kinematics import end_effector_jacobian, link_frames
 
 
 class PlantTerms(NamedTuple):
@@ -106,7 +106,7 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             buoyancy=_buoyancy(arm, cyl),
             drag=_drag(arm, cyl, qd),
             position=ee[0],
-            jacobian=point_jacobians(frames, ee, (NUM_JOINTS - 1,))[0],
+            jacobian=end_effector_jacobian(frames)[:3],
         )
 
 

@@ -48,6 +48,8 @@ def errors(runs: dict, title: str, path: str, window=None) -> str:
     for label, rec in runs.items():
         t = np.asarray(rec.time)
         e = np.asarray(rec.position) - np.asarray(rec.desired)
+        keep = slice(None) if window is None else (t >= window[0]) & (t <= window[1])
+        t, e = t[keep], e[keep]  # so the y axes scale to what is shown
         for i in range(3):
             axes[i].plot(t, e[:, i], lw=0.8, label=label)
         axes[3].plot(t, np.linalg.norm(e, axis=1), lw=0.8, label=label)

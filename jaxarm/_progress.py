@@ -21,6 +21,7 @@ class Progress:
         self.start = time.perf_counter()
         self.done = 0.0
         self._last = -1.0
+        self._first = None  # (time, done) at the first update: rates exclude compile time
 
     def update(self, done: float) -> None:
         self.done = float(done)
@@ -30,9 +31,12 @@ class Progress:
         if now - self._last < 0.2 and self.done < self.total:
             return
         self._last = now
+        if self._first is None:
+            self._first = (now, self.done)
         elapsed = now - self.start
         frac = min(1.0, self.done / self.total) if self.total else 1.0
-        rate = self.done / elapsed if elapsed > 0 else 0.0
+        span = now - self._first[0]
+        rate = (self.done - self._first[1]) / span if span > 0 else 0.0
         eta = (self.total - self.done) / rate if rate > 0 else float("nan")
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         self.stream.write(

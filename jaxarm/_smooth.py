@@ -33,6 +33,12 @@ def _sig_jvp(primals, tangents):
     return y, dy_dx * dx + y * log_mag * dalpha
 
 
+def safe_sqrt(x: jax.Array) -> jax.Array:
+    """sqrt(x) for x >= 0 with gradient 0 (not inf or NaN) at x = 0."""
+    positive = x > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)
+
+
 def saturation(s: jax.Array, width: jax.Array, smooth: bool = False) -> jax.Array:
     """sat of Eq. (32): tanh(s/η) inside |s| < η, sign(s) outside.
 

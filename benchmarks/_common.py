@@ -1,0 +1,42 @@
+"""Shared helpers for the benchmark scripts: timing and the machine's description."""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import time
+
+import jax
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    devices = ", ".join(sorted({d.device_kind for d in jax.devices()}))
+    return (
+        f"{cpu}, {os.cpu_count()} logical CPUs; JAX {jax.__version__} on {jax.default_backend()} "
+        f"({devices}); x64 {'on' if jax.config.jax_enable_x64 else 'off'}"
+    )
+
+
+def best_of(fn, *args, repeat: int = 5, number: int = 1) -> float:
+    """Best wall time of `number` calls, over `repeat` tries, seconds per call."""
+    jax.block_until_ready(fn(*args))
+    best = float("inf")
+    for _ in range(repeat):
+        tic = time.perf_counter()
+        for _ in range(number):
+            out = fn(*args)
+        jax.block_until_ready(out)
+        best = min(best, (time.perf_counter() - tic) / number)
+    return best
+
+
+def peak_memory_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

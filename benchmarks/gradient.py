@@ -1,0 +1,83 @@
+"""Gradient of a rollout loss against the forward pass; gradient norm against horizon.
+
+    python benchmarks/gradient.py [--horizon 10] [--batches 1,16,64] [--norm-horizons 5,10,20,40]
+
+The issue asks for 1000 s rollouts; on a 2-core CPU a 1000 s forward pass of one
+variant takes about a minute, so the default horizon is shorter: pass --horizon 1000
+on a faster machine. Peak memory is the process's maximum resident set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import jax.numpy as jnp  # noqa: E402
+from _common import machine, peak_memory_mib  # noqa: E402
+
+import jaxarm as ja  # noqa: E402
+from jaxarm import _tune  # noqa: E402
+
+
+def setup(arm, horizon):
+    config = ja.SimConfig(
+        horizon=horizon, path_duration=1000.0, record=False, smooth_saturation=True
+    )
+    return config, ja.make_reference(arm, config)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--horizon", type=float, default=10.0)
+    parser.add_argument("--batches", default="1,16,64")
+    parser.add_argument("--norm-horizons", default="5,10,20,40")
+    args = parser.parse_args()
+    arm = ja.paper_arm()
+    weights = _tune.LossWeights()
+    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    names = [n for n in _tune.TUNABLE_GAINS if n != "eps_r"]
+    print(f"machine: {machine()}")
+    config, reference = setup(arm, args.horizon)
+    print(f"float64, horizon {args.horizon:g} s, step {config.step} s, case 4 variants, "
+          f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
+    print("| batch | forward (s) | gradient (s) | gradient / forward | peak RSS (MiB) |")
+    print("|---|---|---|---|---|")
+    for b in [int(x) for x in args.batches.split(",")]:
+        cases = ja.stack([ja.paper_case(4)] * b)
+        raw = _tune.gains_to_raw(jax.tree.map(lambda x: x[0], cases.gains), names)
+        loss = lambda r, cases=cases: _tune.rollout_loss(  # noqa: E731
+            r, arm, cases, reference, config, weights, scale
+        )[0]
+        forward, grad = jax.jit(loss), jax.jit(jax.grad(loss))
+        jax.block_until_ready(forward(raw))
+        jax.block_until_ready(grad(raw))
+        tic = time.perf_counter()
+        jax.block_until_ready(forward(raw))
+        f_s = time.perf_counter() - tic
+        tic = time.perf_counter()
+        jax.block_until_ready(grad(raw))
+        g_s = time.perf_counter() - tic
+        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {peak_memory_mib():.0f} |")
+    print("\n| horizon (s) | ‖∇ loss‖ (raw gains) |\n|---|---|")
+    for horizon in [float(x) for x in args.norm_horizons.split(",")]:
+        print(f"| {horizon:g} | {gradient_norm(arm, horizon, names, weights, scale):.4g} |")
+
+
+def gradient_norm(arm, horizon, names, weights, scale) -> float:
+    config, reference = setup(arm, horizon)
+    cases = ja.stack([ja.paper_case(4)])
+    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names)
+
+    def loss(r):
+        return _tune.rollout_loss(r, arm, cases, reference, config, weights, scale)[0]
+
+    grads = jax.jit(jax.grad(loss))(raw)
+    return float(jnp.sqrt(sum(jnp.sum(g**2) for g in jax.tree.leaves(grads))))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,206 @@
+"""Gain tuning by gradient through the closed-loop rollout, with optax.
+
+Gains are reparametrised so every step stays admissible: softplus for positive
+gains, a sigmoid for the exponents α₁, α₃ in (0, 1); α₂ = α₁/(2 - α₁) is derived
+inside the surface and never tuned alone. The rollout runs with
+`SimConfig(smooth_saturation=True)` (tanh in place of sat's jump) and the
+finite-derivative `sig` (see `jaxarm._smooth`), so the gradient is finite.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from ._arm import Arm
+from ._cases import Case, Gains
+from ._closed_loop import Reference, SimConfig, simulate
+
+TUNABLE_GAINS = (
+    "c0", "c1", "c2", "c3", "alpha1", "alpha3", "phi", "k_r",
+    "eta_w", "eta_a", "eta_b", "eta_delta", "force_gain", "eta_p", "eps_r",
+)  # fmt: skip
+UNIT_INTERVAL_GAINS = ("alpha1", "alpha3")
+
+
+def _softplus_inverse(x):
+    return x + jnp.log(-jnp.expm1(-x))  # log(exp(x) - 1), stable for large x
+
+
+def gains_to_raw(gains: Gains, names) -> dict:
+    """Unconstrained parameters for the named gains (logit for α, softplus⁻¹ else).
+
+    Args:
+        gains: one (unbatched) `Gains`.
+        names: which gains to tune.
+
+    Returns:
+        dict name -> raw array.
+    """
+    raw = {}
+    for name in names:
+        value = jnp.asarray(getattr(gains, name))
+        if name in UNIT_INTERVAL_GAINS:
+            raw[name] = jnp.log(value) - jnp.log1p(-value)
+        else:
+            raw[name] = _softplus_inverse(value)
+    return raw
+
+
+def raw_to_gains(raw: dict, base: Gains) -> Gains:
+    """Gains with the tuned entries replaced, broadcast over `base`'s batch shape."""
+    updates = {}
+    for name, value in raw.items():
+        mapped = jax.nn.sigmoid(value) if name in UNIT_INTERVAL_GAINS else jax.nn.softplus(value)
+        updates[name] = jnp.broadcast_to(mapped, jnp.shape(getattr(base, name)))
+    return base._replace(**updates)
+
+
+class LossWeights(NamedTuple):
+    """Loss = mean over variants of (E_t/E_t⁰)² + peak_torque·(peak/peak⁰)² +
+    chattering·(TV(τ)/TV⁰), each relative to the starting gains' value (⁰)."""
+
+    peak_torque: float = 0.1
+    chattering: float = 0.01
+
+
+class LossScale(NamedTuple):
+    e_t: jax.Array
+    peak_torque: jax.Array
+    torque_variation: jax.Array
+
+
+def batch_metrics(raw, arm: Arm, cases: Case, reference: Reference, config: SimConfig):
+    """Metrics of a vmapped batch of variants under the tuned gains `raw`."""
+    tuned = cases._replace(gains=raw_to_gains(raw, cases.gains))
+    return jax.vmap(simulate, in_axes=(None, 0, None, None))(arm, tuned, reference, config).metrics
+
+
+def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
+    per_variant = (
+        (metrics.e_t / scale.e_t) ** 2
+        + weights.peak_torque * (metrics.peak_torque / scale.peak_torque) ** 2
+        + weights.chattering * metrics.torque_variation / scale.torque_variation
+    )
+    return jnp.mean(per_variant)
+
+
+def rollout_loss(raw, arm, cases, reference, config, weights, scale):
+    """(loss, metrics) for a batch of variants; differentiable in `raw`."""
+    metrics = batch_metrics(raw, arm, cases, reference, config)
+    return loss_from_metrics(metrics, weights, scale), metrics
+
+
+def make_optimizer(learning_rate: float, iterations: int, schedule: str, clip_norm: float):
+    """Adam with global-norm clipping; a step is skipped if its loss is not finite.
+
+    Args:
+        learning_rate: peak learning rate (on the raw parameters).
+        iterations: number of steps (for the cosine schedule).
+        schedule: "constant" or "cosine".
+        clip_norm: clip the raw gradient to this global norm.
+    """
+    if schedule == "constant":
+        lr = learning_rate
+    elif schedule == "cosine":
+        lr = optax.cosine_decay_schedule(learning_rate, max(iterations, 1), alpha=0.1)
+    else:
+        raise ValueError(f"tune.schedule must be 'constant' or 'cosine', got {schedule!r}")
+    return optax.apply_if_finite(
+        optax.chain(optax.clip_by_global_norm(clip_norm), optax.adam(lr)), max_consecutive_errors=10
+    )
+
+
+class TuneHistory(NamedTuple):
+    loss: list
+    heldout_loss: list
+    grad_norm: list
+    seconds: list
+
+
+def tune(
+    arm: Arm,
+    train_cases: Case,
+    heldout_cases: Case,
+    reference: Reference,
+    config: SimConfig,
+    names,
+    *,
+    iterations: int,
+    optimizer,
+    weights: LossWeights | None = None,
+    log=print,
+):
+    """Gradient descent on the named gains over a batch of training variants.
+
+    Args:
+        arm: the plant.
+        train_cases, heldout_cases: batched `Case`s sharing their starting gains.
+        reference: from `make_reference(arm, config)`.
+        config: the training rollout (use smooth_saturation=True, record=False).
+        names: gains to tune (subset of `TUNABLE_GAINS`).
+        iterations: optimizer steps.
+        optimizer: an optax transformation (see `make_optimizer`).
+        weights: loss weights.
+        log: called with one line per iteration.
+
+    Returns:
+        (tuned Gains (unbatched), TuneHistory).
+    """
+    weights = LossWeights() if weights is None else weights
+    unknown = set(names) - set(TUNABLE_GAINS)
+    if unknown:
+        raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
+    start_gains = jax.tree.map(lambda x: x[0], train_cases.gains)
+    raw = gains_to_raw(start_gains, names)
+    metrics_fn = jax.jit(batch_metrics, static_argnums=4)
+    base = metrics_fn(raw, arm, train_cases, reference, config)
+    scale = LossScale(
+        jnp.mean(base.e_t), jnp.mean(base.peak_torque), jnp.mean(base.torque_variation)
+    )
+    grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnums=4)
+    heldout_fn = jax.jit(
+        lambda r: loss_from_metrics(
+            batch_metrics(r, arm, heldout_cases, reference, config), weights, scale
+        )
+    )
+    state = optimizer.init(raw)
+    history = TuneHistory([], [], [], [])
+    for it in range(iterations):
+        tic = time.perf_counter()
+        (loss, _), grads = grad_fn(raw, arm, train_cases, reference, config, weights, scale)
+        held = heldout_fn(raw)
+        gnorm = optax.global_norm(grads)
+        updates, state = optimizer.update(grads, state, raw)
+        raw = optax.apply_updates(raw, updates)
+        seconds = time.perf_counter() - tic
+        for trace, value in zip(
+            history, (float(loss), float(held), float(gnorm), seconds), strict=True
+        ):
+            trace.append(value)
+        log(f"iteration {it + 1}/{iterations}  loss {float(loss):.4f}  held-out {float(held):.4f}  "
+            f"|grad| {float(gnorm):.3g}  {seconds:.1f} s")  # fmt: skip
+    tuned = raw_to_gains(raw, start_gains)
+    return tuned, history
+
+
+def gains_dict(gains: Gains, names=None) -> dict:
+    names = names or Gains._fields
+    return {n: np.asarray(getattr(gains, n)).tolist() for n in names}
+
+
+def save_gains(path: str, gains: Gains, controller: int, names) -> None:
+    """Writes gains.json: {"controller": k, "tuned": [...], "gains": {name: value}}."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(
+            dict(controller=controller, tuned=list(names), gains=gains_dict(gains)), f, indent=2
+        )
+    os.replace(tmp, path)

@@ -1,0 +1,111 @@
+"""Gradients through the closed-loop rollout: finite differences, finiteness, descent."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+import pytest
+
+import jaxarm as ja
+from jaxarm import _tune
+
+NAMES = _tune.TUNABLE_GAINS
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ja.paper_arm()
+
+
+def make_setup(arm, horizon):
+    config = ja.SimConfig(
+        horizon=horizon, path_duration=1000.0, record=False, smooth_saturation=True
+    )
+    return config, ja.make_reference(arm, config)
+
+
+@pytest.mark.slow
+def test_gradient_matches_central_differences(arm):
+    config, reference = make_setup(arm, 20.0)
+    # Case 1's law has eps_r; case 4's has the rest: tune every gain on a case 4 whose
+    # robust term also carries a fixed eps_r, so each gain is felt.
+    case = ja.paper_case(4, eps_r=2.0)
+    cases = ja.stack([case])
+    weights = _tune.LossWeights(peak_torque=0.1, chattering=0.01)
+    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    raw = _tune.gains_to_raw(case.gains, NAMES)
+
+    def loss(r):
+        return _tune.rollout_loss(r, arm, cases, reference, config, weights, scale)[0]
+
+    grad = jax.jit(jax.grad(loss))(raw)
+    flat, unravel = jax.flatten_util.ravel_pytree(raw)
+    eps = 1e-6 * jnp.maximum(1.0, jnp.abs(flat))
+    probes = jnp.concatenate([jnp.diag(eps), -jnp.diag(eps)]) + flat  # (2P, P)
+    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))))(probes)
+    p = flat.shape[0]
+    fd = (losses[:p] - losses[p:]) / (2 * eps)
+    ad = jax.flatten_util.ravel_pytree(grad)[0]
+    assert bool(jnp.all(jnp.abs(ad) > 0)), "every tuned gain must influence the loss"
+    rel = np.abs(np.asarray(ad - fd)) / np.abs(np.asarray(fd))
+    assert rel.max() <= 1e-4, dict(zip(range(p), rel.round(8), strict=True))
+
+
+@pytest.mark.slow
+def test_gradient_is_finite_over_random_variants(arm):
+    config, reference = make_setup(arm, 1.0)
+    rng = np.random.default_rng(0)
+    on_path = jnp.asarray(ja.paper_path().point(jnp.asarray(0.0)) - reference.initial_position)
+    cases = []
+    for i in range(100):
+        case = ja.paper_case(int(rng.choice([1, 2, 3, 4, 5])))
+        gains = case.gains._replace(
+            c1=jnp.asarray(rng.uniform(1, 20)), alpha1=jnp.asarray(rng.uniform(0.5, 0.99)),
+            k_r=jnp.asarray(rng.uniform(0, 50)), eta_p=jnp.asarray(rng.uniform(0.01, 1.0)),
+        )  # fmt: skip
+        offset = on_path if i % 4 == 0 else jnp.asarray(rng.normal(scale=0.05, size=3))
+        cases.append(case._replace(gains=gains, initial_offset=offset))
+    batch = ja.stack(cases)
+    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+
+    def loss_one(case):
+        raw = _tune.gains_to_raw(case.gains, NAMES)
+        one = jax.tree.map(lambda x: x[None], case)
+        return _tune.rollout_loss(raw, arm, one, reference, config, _tune.LossWeights(), scale)[0]
+
+    grads = jax.jit(jax.vmap(jax.grad(lambda c: loss_one(c))))(batch)
+    for leaf in jax.tree.leaves(grads):
+        assert bool(jnp.all(jnp.isfinite(leaf)))
+
+
+@pytest.mark.slow
+def test_a_few_adam_steps_lower_the_loss(arm):
+    config, reference = make_setup(arm, 5.0)
+    train = ja.stack([ja.paper_case(4), ja.paper_case(5)])
+    optimizer = _tune.make_optimizer(0.05, 4, "constant", clip_norm=1.0)
+    lines = []
+    _, history = _tune.tune(
+        arm, train, train, reference, config, ("c1", "c2", "c0", "phi", "k_r"),
+        iterations=4, optimizer=optimizer, log=lines.append,
+    )  # fmt: skip
+    assert len(lines) == 4
+    assert history.loss[-1] < history.loss[0]
+
+
+def test_reparametrisation_round_trips_and_stays_admissible():
+    gains = ja.make_gains()
+    raw = _tune.gains_to_raw(gains, NAMES[:-1])
+    back = _tune.raw_to_gains(raw, gains)
+    for name in NAMES[:-1]:
+        np.testing.assert_allclose(getattr(back, name), getattr(gains, name), rtol=1e-12)
+    wild = {
+        k: v + 50.0 * jnp.sign(jnp.sin(jnp.arange(v.size).reshape(v.shape) + 1))
+        for k, v in raw.items()
+    }
+    wild_gains = _tune.raw_to_gains(wild, gains)
+    assert 0 < float(wild_gains.alpha1) <= 1 and 0 < float(wild_gains.alpha3) <= 1
+    assert all(float(jnp.min(getattr(wild_gains, n))) >= 0 for n in NAMES[:-1])
+    with pytest.raises(ValueError, match="cannot tune"):
+        _tune.tune(
+            None, None, None, None, None, ("alpha2",), iterations=1, optimizer=optax.sgd(1.0)
+        )
