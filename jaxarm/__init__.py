@@ -55,3 +55,16 @@ from ._urdf import to_urdf as to_urdf
 from ._wavelet import Wavelet as Wavelet
 
 __version__ = "0.1.0"
+from ._sweep import SweepResult as SweepResult
+from ._sweep import Variants as Variants
+from ._sweep import make_variants as make_variants
+from ._sweep import read_variants_csv as read_variants_csv
+from ._sweep import run_chunk as run_chunk
+from ._sweep import run_sweep as run_sweep
+from ._sweep import summarize as summarize
+from ._sweep import variant_batch as variant_batch
+from ._sweep_config import Distribution as Distribution
+from ._sweep_config import SweepConfig as SweepConfig
+from ._sweep_config import load_sweep_config as load_sweep_config
+from ._sweep_config import parse_sweep_config as parse_sweep_config
+from ._sweep_config import sample_variants as sample_variants

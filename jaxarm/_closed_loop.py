@@ -132,7 +132,7 @@ def make_reference(
     rotation=PAPER_ORIENTATION,
     initial_position=PAPER_INITIAL_POSITION,
     initial_guess_deg=PAPER_INITIAL_GUESS_DEG,
-    max_residual: float = 1e-8,
+    max_residual: float | None = None,
 ) -> Reference:
     """Samples the desired motion for `config` (IK along the path, once).
 
@@ -143,7 +143,8 @@ def make_reference(
         rotation: (3, 3) desired orientation, held along the path.
         initial_position: (3,) initial end-effector position, m.
         initial_guess_deg: (6,) IK start for the path's first point, degrees.
-        max_residual: largest IK residual accepted.
+        max_residual: largest IK residual accepted (default 1e-8 in float64, 1e-4 in
+            float32).
 
     Returns:
         The `Reference`.
@@ -164,6 +165,8 @@ def make_reference(
         q_guess=guess,
         law=config.time_law,
     )
+    if max_residual is None:
+        max_residual = 1e-8 if arm.dtype == jnp.float64 else 1e-4
     residual = np.asarray(desired.residual)
     worst = int(np.argmax(residual))
     if not residual[worst] <= max_residual:

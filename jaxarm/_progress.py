@@ -36,7 +36,10 @@ class Progress:
         elapsed = now - self.start
         frac = min(1.0, self.done / self.total) if self.total else 1.0
         span = now - self._first[0]
-        rate = (self.done - self._first[1]) / span if span > 0 else 0.0
+        if self.done > self._first[1] and span > 0:  # rate since the first report: no compile
+            rate = (self.done - self._first[1]) / span
+        else:
+            rate = self.done / elapsed if elapsed > 0 else 0.0
         eta = (self.total - self.done) / rate if rate > 0 else float("nan")
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         self.stream.write(

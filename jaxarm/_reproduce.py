@@ -151,5 +151,18 @@ def reproduce(
     notes = findings(rows, records)
     with open(os.path.join(out_dir, "findings.md"), "w") as f:
         f.write("\n".join(f"- {n}" for n in notes) + "\n")
+    npz = os.path.join(out_dir, "records.npz")
+    np.savez_compressed(
+        npz, **{f"case{c}_{k}": v for c, rec in records.items() for k, v in rec._asdict().items()}
+    )
     paths = case_figures(records, CASE_NAMES, out_dir) if figures else []
-    return dict(rows=rows, findings=notes, paths=[csv_path, md_path, *paths], seconds=elapsed)
+    return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths], seconds=elapsed)
+
+
+def load_records(path: str) -> dict:
+    """Records saved by `reproduce` (records.npz): case -> Records."""
+    from ._closed_loop import Records
+
+    data = np.load(path)
+    cases = sorted({int(k.split("_")[0][4:]) for k in data.files})
+    return {c: Records(**{f: data[f"case{c}_{f}"] for f in Records._fields}) for c in cases}

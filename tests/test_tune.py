@@ -27,9 +27,11 @@ def make_setup(arm, horizon):
 @pytest.mark.slow
 def test_gradient_matches_central_differences(arm):
     config, reference = make_setup(arm, 20.0)
-    # Case 1's law has eps_r; case 4's has the rest: tune every gain on a case 4 whose
-    # robust term also carries a fixed eps_r, so each gain is felt.
-    case = ja.paper_case(4, eps_r=2.0)
+    # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
+    # robust term also carries a small eps_r, so that each gain is felt. (A large one
+    # would chatter: (K_r + eps_r/eta_p) h / 0.127 kg m^2 past RK4's stability limit
+    # 2.8, and the linearised rollout, hence the gradient, grows without bound.)
+    case = ja.paper_case(4, eps_r=0.05)
     cases = ja.stack([case])
     weights = _tune.LossWeights(peak_torque=0.1, chattering=0.01)
     scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))

@@ -1,0 +1,506 @@
+"""Sweep definitions: the TOML schema, its checks, and deterministic sampling.
+
+A sweep is a TOML file with three tables::
+
+    [sweep]                      # what to run
+    controllers = [1, 2, 3, 4]   # paper cases (1 to 5)
+    variants = 128               # uncertainty draws; each runs under every controller
+    chunk = 64                   # runs per compiled batch (memory is bounded by it)
+
+    [sim]                        # `SimConfig` keys; default horizon 100 s of the
+    horizon = 100.0              # paper's 1000 s scenario (path_duration = 1000)
+
+    [params]                     # one distribution per uncertain quantity
+    fluid_density = { dist = "normal", mean = 1025.9, std = 5.0, low = 1000.0, high = 1050.0 }
+    k_r = { dist = "uniform", low = 20.0, high = 40.0, controllers = [2, 3, 4] }
+
+Variant i's value of a parameter depends on (its distribution, the seed, i)
+alone, so a resumed sweep redraws exactly what an uninterrupted one drew.
+Everything is checked here, before anything compiles; every error names the key.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import tomllib
+import zlib
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ._cases import CASE_NAMES, Gains
+from ._closed_loop import SimConfig
+
+
+class Domain(NamedTuple):
+    """The values a parameter can physically take: an interval, open or closed at each end."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_closed: bool = False
+    high_closed: bool = False
+
+    def contains(self, x) -> np.ndarray:
+        x = np.asarray(x, float)
+        above = x >= self.low if self.low_closed else x > self.low
+        below = x <= self.high if self.high_closed else x < self.high
+        return np.isfinite(x) & above & below
+
+    def __str__(self) -> str:
+        lo = "[" if self.low_closed else "("
+        hi = "]" if self.high_closed else ")"
+        return f"{lo}{self.low:g}, {self.high:g}{hi}"
+
+
+REAL = Domain()
+POSITIVE = Domain(0.0)
+NON_NEGATIVE = Domain(0.0, low_closed=True)
+EXPONENT = Domain(0.0, 1.0, high_closed=True)
+
+
+class Param(NamedTuple):
+    """A quantity a sweep can vary.
+
+    Attributes:
+        side: "case" (the controller's model, the disturbances, the start, the
+            gains) or "plant" (the water and the arm the controller does not know).
+        domain: values it can take.
+        unit: for tables and plots.
+        doc: what a value means.
+    """
+
+    side: str
+    domain: Domain
+    unit: str
+    doc: str
+
+
+_POSITIVE_GAINS = ("c0", "c1", "c2", "phi", "eta_p")
+_EXPONENT_GAINS = ("alpha1", "alpha3")
+
+
+def _gain_params() -> dict[str, Param]:
+    out = {}
+    for name in Gains._fields:
+        if name == "force_gain":
+            continue
+        domain = (
+            POSITIVE
+            if name in _POSITIVE_GAINS
+            else EXPONENT
+            if name in _EXPONENT_GAINS
+            else NON_NEGATIVE
+        )
+        out[name] = Param("case", domain, "", f"Table 2 gain {name} (absolute value)")
+    out["force_gain_scale"] = Param("case", POSITIVE, "", "K_F = scale x the case's K_F")
+    return out
+
+
+PARAMS: dict[str, Param] = {
+    "nominal_mass": Param("case", NON_NEGATIVE, "", "controller's M-hat = value x M"),
+    "nominal_coriolis": Param("case", NON_NEGATIVE, "", "controller's C-hat = value x C"),
+    "nominal_gravity": Param("case", NON_NEGATIVE, "", "controller's G-hat = value x G"),
+    "nominal_hydro": Param("case", NON_NEGATIVE, "", "controller's tau_h-hat = value x tau_h"),
+    "torque_scale": Param("case", NON_NEGATIVE, "", "tau_d = value x the case's tau_d"),
+    "onset": Param("case", NON_NEGATIVE, "s", "switch-on time of tau_d and F_ext"),
+    "force_scale": Param("case", NON_NEGATIVE, "", "F_ext (constant and amplitude) x value"),
+    "force_frequency": Param("case", NON_NEGATIVE, "rad/s", "frequency of F_ext"),
+    "force_phase": Param("case", REAL, "rad", "added to the phase of every F_ext component"),
+    "initial_offset_x": Param("case", REAL, "m", "initial end-effector offset along x"),
+    "initial_offset_y": Param("case", REAL, "m", "initial end-effector offset along y"),
+    "initial_offset_z": Param("case", REAL, "m", "initial end-effector offset along z"),
+    **_gain_params(),
+    "fluid_density": Param("plant", POSITIVE, "kg/m^3", "the water's density (plant only)"),
+    "drag_coefficient": Param("plant", NON_NEGATIVE, "", "Morison C_D (plant only)"),
+    "added_mass_coefficient": Param("plant", NON_NEGATIVE, "", "Morison C_M (plant only)"),
+    "link_diameter": Param("plant", POSITIVE, "m", "diameter of every cylinder (plant only)"),
+}
+
+# dist -> (required keys, optional keys); "controllers" is allowed for every dist.
+DISTRIBUTIONS = {
+    "fixed": (("value",), ()),
+    "uniform": (("low", "high"), ()),
+    "loguniform": (("low", "high"), ()),
+    "normal": (("mean", "std"), ("low", "high")),
+    "choice": (("values",), ("weights",)),
+    "grid": (("values",), ()),
+}
+
+
+class Distribution(NamedTuple):
+    """How one parameter is drawn (unused fields are None).
+
+    Attributes:
+        dist: "fixed", "uniform", "loguniform", "normal", "choice" or "grid".
+        value: fixed value.
+        low, high: bounds of uniform and loguniform; optional truncation of normal.
+        mean, std: of normal.
+        values: candidates of choice; points of grid (grids combine as a
+            Cartesian product, the first grid parameter varying slowest; variant
+            i takes point i mod the product's size).
+        weights: optional relative weights of choice.
+        controllers: the cases the parameter applies to (None: all); the others
+            keep their own value.
+    """
+
+    dist: str
+    value: float | None = None
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
+    values: tuple[float, ...] | None = None
+    weights: tuple[float, ...] | None = None
+    controllers: tuple[int, ...] | None = None
+
+
+SWEEP_KEYS = ("name", "controllers", "variants", "chunk", "plots")
+SIM_KEYS = (
+    "horizon",
+    "step",
+    "record_interval",
+    "time_law",
+    "path_duration",
+    "divergence_bound",
+    "settle_tolerance",
+)
+SIM_DEFAULTS = dict(horizon=100.0, path_duration=1000.0)  # the first 100 s of the paper's run
+DEFAULT_CHUNK = 64
+
+
+class SweepConfig(NamedTuple):
+    """A checked sweep definition.
+
+    Attributes:
+        name: label for outputs.
+        controllers: paper cases to run, each under every variant.
+        variants: uncertainty draws (rows = variants x controllers).
+        chunk: runs per compiled batch.
+        plots: write the PNG plots.
+        sim: the `SimConfig` of every run (record=False).
+        params: parameter name -> `Distribution`, in file order.
+    """
+
+    name: str
+    controllers: tuple[int, ...]
+    variants: int
+    chunk: int
+    plots: bool
+    sim: SimConfig
+    params: dict[str, Distribution]
+
+    @property
+    def runs(self) -> int:
+        return self.variants * len(self.controllers)
+
+    @property
+    def plant_varies(self) -> bool:
+        """Whether any plant-side parameter is given (then plant and model arms differ)."""
+        return any(PARAMS[name].side == "plant" for name in self.params)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _number(where: str, x) -> float:
+    if not _is_number(x) or not math.isfinite(x):
+        raise ValueError(f"{where} must be a finite number, got {x!r}")
+    return float(x)
+
+
+def _positive_int(where: str, x) -> int:
+    if not isinstance(x, int) or isinstance(x, bool) or x < 1:
+        raise ValueError(f"{where} must be a positive integer, got {x!r}")
+    return x
+
+
+def _unknown(where: str, given, known) -> None:
+    bad = [k for k in given if k not in known]
+    if bad:
+        raise ValueError(f"unknown key {where}{bad[0]!r} (known: {', '.join(known)})")
+
+
+def _controllers(where: str, x) -> tuple[int, ...]:
+    if not isinstance(x, list) or not x:
+        raise ValueError(f"{where} must be a non-empty list of paper cases 1-5, got {x!r}")
+    for c in x:
+        if not isinstance(c, int) or isinstance(c, bool) or c not in CASE_NAMES:
+            raise ValueError(f"{where}: unknown controller {c!r}, the paper has cases 1 to 5")
+    if len(set(x)) != len(x):
+        raise ValueError(f"{where} repeats a controller: {x}")
+    return tuple(x)
+
+
+def parse_distribution(
+    name: str, spec: Any, controllers: tuple[int, ...] = tuple(CASE_NAMES)
+) -> Distribution:
+    """Checks one `[params]` entry (a number means fixed) against its parameter's domain.
+
+    Args:
+        name: parameter name (a key of `PARAMS`).
+        spec: the TOML value: a number, or a table with `dist` and its keys.
+        controllers: the sweep's controllers (a `controllers` key must be a subset).
+
+    Returns:
+        The `Distribution`.
+
+    Raises:
+        ValueError: naming `params.<name>` and what is wrong.
+    """
+    where = f"params.{name}"
+    if name not in PARAMS:
+        raise ValueError(f"unknown parameter {where!r} (known: {', '.join(PARAMS)})")
+    domain = PARAMS[name].domain
+    if _is_number(spec):
+        spec = dict(dist="fixed", value=spec)
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where} must be a number or a table with 'dist', got {spec!r}")
+    dist = spec.get("dist")
+    if dist not in DISTRIBUTIONS:
+        raise ValueError(f"{where}.dist must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
+    required, optional = DISTRIBUTIONS[dist]
+    _unknown(f"{where}.", spec, ("dist", *required, *optional, "controllers"))
+    for key in required:
+        if key not in spec:
+            raise ValueError(f"{where}: dist {dist!r} needs key {key!r}")
+    fields: dict[str, Any] = dict(dist=dist)
+    for key in ("value", "low", "high", "mean", "std"):
+        if key in spec:
+            fields[key] = _number(f"{where}.{key}", spec[key])
+    for key in ("values", "weights"):
+        if key in spec:
+            seq = spec[key]
+            if not isinstance(seq, list) or not seq:
+                raise ValueError(f"{where}.{key} must be a non-empty list of numbers, got {seq!r}")
+            fields[key] = tuple(_number(f"{where}.{key}[{i}]", v) for i, v in enumerate(seq))
+    if "controllers" in spec:
+        fields["controllers"] = _controllers(f"{where}.controllers", spec["controllers"])
+        extra = sorted(set(fields["controllers"]) - set(controllers))
+        if extra:
+            raise ValueError(f"{where}.controllers: {extra} not among sweep.controllers")
+    d = Distribution(**fields)
+
+    def inside(key: str, value: float) -> None:
+        if not domain.contains(value):
+            raise ValueError(f"{where}.{key} = {value:g} is impossible: {name} lies in {domain}")
+
+    if dist == "fixed":
+        inside("value", d.value)
+    if d.low is not None and d.high is not None and not d.low < d.high:
+        raise ValueError(f"{where}: low = {d.low:g} must be below high = {d.high:g}")
+    if dist in ("uniform", "loguniform"):
+        inside("low", d.low)
+        inside("high", d.high)
+        if dist == "loguniform" and d.low <= 0:
+            raise ValueError(f"{where}.low must be positive for loguniform, got {d.low:g}")
+    if dist == "normal":
+        if not d.std > 0:
+            raise ValueError(f"{where}.std must be positive, got {d.std:g}")
+        for key in ("low", "high"):
+            if getattr(d, key) is not None:
+                inside(key, getattr(d, key))
+        lo, hi = _normal_mass(d)
+        if not hi > lo:
+            raise ValueError(f"{where}: the truncation [low, high] holds no probability")
+    if dist in ("choice", "grid"):
+        for i, v in enumerate(d.values):
+            inside(f"values[{i}]", v)
+    if d.weights is not None:
+        if len(d.weights) != len(d.values):
+            raise ValueError(
+                f"{where}.weights has {len(d.weights)} entries for {len(d.values)} values"
+            )
+        if any(w < 0 for w in d.weights) or not sum(d.weights) > 0:
+            raise ValueError(f"{where}.weights must be non-negative and not all zero")
+    return d
+
+
+def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
+    """Checks a sweep definition given as a dict (the parsed TOML).
+
+    Args:
+        data: with tables `sweep` (required), `sim` and `params`.
+        source: name for the default `name` and messages.
+
+    Returns:
+        The `SweepConfig`.
+
+    Raises:
+        ValueError: naming the first unknown key, bad distribution or impossible value.
+    """
+    _unknown("", data, ("sweep", "sim", "params"))
+    for table in data:
+        if not isinstance(data[table], dict):
+            raise ValueError(f"{table!r} must be a table, got {data[table]!r}")
+    sweep = data.get("sweep")
+    if sweep is None:
+        raise ValueError("missing table [sweep] (with at least 'controllers')")
+    _unknown("sweep.", sweep, SWEEP_KEYS)
+    if "controllers" not in sweep:
+        raise ValueError("sweep.controllers is missing: the paper cases to run, e.g. [1, 2, 4]")
+    controllers = _controllers("sweep.controllers", sweep["controllers"])
+    name = sweep.get("name", os.path.splitext(os.path.basename(source))[0])
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"sweep.name must be a non-empty string, got {name!r}")
+    plots = sweep.get("plots", True)
+    if not isinstance(plots, bool):
+        raise ValueError(f"sweep.plots must be true or false, got {plots!r}")
+    chunk = _positive_int("sweep.chunk", sweep.get("chunk", DEFAULT_CHUNK))
+
+    sim = data.get("sim", {})
+    _unknown("sim.", sim, SIM_KEYS)
+    for key, value in sim.items():
+        if key != "time_law" and not _is_number(value):
+            raise ValueError(f"sim.{key} must be a number, got {value!r}")
+    sim_config = SimConfig(**{**SIM_DEFAULTS, **sim, "record": False, "progress": False})
+
+    params = {
+        name_: parse_distribution(name_, spec, controllers)
+        for name_, spec in data.get("params", {}).items()
+    }
+    grid = grid_size(params)
+    if "variants" in sweep:
+        variants = _positive_int("sweep.variants", sweep["variants"])
+    elif grid > 1:
+        variants = grid
+    else:
+        raise ValueError("sweep.variants is missing (it may be left out only for a grid)")
+    return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params)
+
+
+def load_sweep_config(path: str) -> SweepConfig:
+    """Reads and checks a sweep TOML file (see the module docstring for the schema).
+
+    Args:
+        path: the TOML file.
+
+    Returns:
+        The `SweepConfig`.
+
+    Raises:
+        ValueError: for a TOML syntax error or any bad key or value, naming it.
+    """
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise ValueError(f"no sweep config at {path!r}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: {err}") from None
+    try:
+        return parse_sweep_config(data, path)
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
+
+
+def with_overrides(
+    config: SweepConfig, *, variants: int | None = None, chunk: int | None = None
+) -> SweepConfig:
+    """The config with `--variants` / `--chunk` from the command line, checked."""
+    if variants is not None:
+        config = config._replace(variants=_positive_int("--variants", variants))
+    if chunk is not None:
+        config = config._replace(chunk=_positive_int("--chunk", chunk))
+    return config
+
+
+def grid_size(params: dict[str, Distribution]) -> int:
+    """Number of points of the Cartesian product of the grid parameters (1 if none)."""
+    return math.prod(len(d.values) for d in params.values() if d.dist == "grid")
+
+
+def _normal_mass(d: Distribution) -> tuple[float, float]:
+    """(Φ(a), Φ(b)) of the truncation bounds, standardised."""
+    unit = statistics.NormalDist()
+    lo = 0.0 if d.low is None else unit.cdf((d.low - d.mean) / d.std)
+    hi = 1.0 if d.high is None else unit.cdf((d.high - d.mean) / d.std)
+    return lo, hi
+
+
+def uniforms(seed: int, name: str, count: int) -> np.ndarray:
+    """(count,) numbers in (0, 1): entry i depends on (seed, name, i) only."""
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
+    return rng.random(count) + 2.0**-54  # random() is k 2^-53, k < 2^53: keep off 0 and 1
+
+
+def _draw(d: Distribution, u: np.ndarray) -> np.ndarray:
+    if d.dist == "fixed":
+        return np.full(u.shape, d.value)
+    if d.dist == "uniform":
+        return d.low + u * (d.high - d.low)
+    if d.dist == "loguniform":
+        return np.exp(math.log(d.low) + u * (math.log(d.high) - math.log(d.low)))
+    if d.dist == "normal":
+        lo, hi = _normal_mass(d)
+        inv = statistics.NormalDist(d.mean, d.std).inv_cdf
+        x = np.array([inv(p) for p in lo + u * (hi - lo)])
+        low = -math.inf if d.low is None else d.low
+        high = math.inf if d.high is None else d.high
+        return np.clip(x, low, high)  # only rounding can step outside
+    if d.dist == "choice":
+        weights = np.ones(len(d.values)) if d.weights is None else np.asarray(d.weights)
+        cdf = np.cumsum(weights) / np.sum(weights)
+        index = np.minimum(np.searchsorted(cdf, u, side="right"), len(d.values) - 1)
+        return np.asarray(d.values)[index]
+    raise ValueError(f"no random draw for dist {d.dist!r}")
+
+
+def sample_variants(config: SweepConfig, seed: int) -> dict[str, np.ndarray]:
+    """Every variant's parameter values, checked against their domains.
+
+    Variant i's value of parameter p depends only on (p's distribution, seed, i)
+    (grids: on i and the grid), so the first k variants of a longer sweep are
+    those of a shorter one.
+
+    Args:
+        config: the sweep.
+        seed: non-negative integer.
+
+    Returns:
+        name -> (variants,) float64 values, in `config.params` order.
+
+    Raises:
+        ValueError: for a bad seed, or a drawn value outside its parameter's domain.
+    """
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    n = config.variants
+    index = np.arange(n)
+    out: dict[str, np.ndarray] = {}
+    grid = [(k, d) for k, d in config.params.items() if d.dist == "grid"]
+    point = index % grid_size(config.params)
+    for name, d in reversed(grid):  # the last grid parameter varies fastest
+        out[name] = np.asarray(d.values)[point % len(d.values)]
+        point = point // len(d.values)
+    for name, d in config.params.items():
+        if d.dist != "grid":
+            out[name] = _draw(d, uniforms(int(seed), name, n))
+    for name in config.params:
+        ok = PARAMS[name].domain.contains(out[name])
+        if not ok.all():
+            i = int(np.argmin(ok))
+            raise ValueError(
+                f"params.{name}: variant {i} drew {out[name][i]:g}, impossible for {name} "
+                f"(domain {PARAMS[name].domain}); bound the distribution with low/high"
+            )
+    return {name: out[name].astype(np.float64) for name in config.params}
+
+
+def config_record(config: SweepConfig) -> dict:
+    """What decides the results (not name, chunk or plots), as plain JSON data."""
+    return dict(
+        controllers=list(config.controllers),
+        variants=config.variants,
+        sim={k: getattr(config.sim, k) for k in SIM_KEYS},
+        params={
+            name: {
+                k: (list(v) if isinstance(v, tuple) else v)
+                for k, v in d._asdict().items()
+                if v is not None
+            }
+            for name, d in config.params.items()
+        },  # fmt: skip
+    )
