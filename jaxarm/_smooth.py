@@ -36,11 +36,8 @@ def _sig_jvp(primals, tangents):
 def safe_sqrt(x: jax.Array) -> jax.Array:
     """sqrt(x) for x >= 0 with gradient 0 (not inf or NaN) at x = 0; NaN stays NaN."""
     positive = x > 0
-    return jnp.where(
-        positive | jnp.isnan(x),
-        jnp.sqrt(jnp.where(positive, x, 1.0)) * jnp.where(jnp.isnan(x), jnp.nan, 1.0),
-        0.0,
-    )
+    root = jnp.sqrt(jnp.where(positive, x, 1.0))
+    return jnp.where(positive, root, jnp.where(jnp.isnan(x), x, 0.0))
 
 
 def saturation(s: jax.Array, width: jax.Array, smooth: bool = False) -> jax.Array:
