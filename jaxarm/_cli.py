@@ -51,7 +51,7 @@ def _sweep(args) -> int:
 
 
 def _tune(args) -> int:
-    from ._tune import main as tune_main
+    from ._tune_cli import main as tune_main
 
     return tune_main(args)
 

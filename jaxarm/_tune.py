@@ -77,10 +77,17 @@ class LossScale(NamedTuple):
     torque_variation: jax.Array
 
 
-def batch_metrics(raw, arm: Arm, cases: Case, reference: Reference, config: SimConfig):
-    """Metrics of a vmapped batch of variants under the tuned gains `raw`."""
+def batch_metrics(
+    raw, arm: Arm, cases: Case, reference: Reference, config: SimConfig, model_arm=None
+):
+    """Metrics of a vmapped batch of variants under the tuned gains `raw`.
+
+    `arm` is one plant or a batch of them (then `model_arm` is the controller's).
+    """
     tuned = cases._replace(gains=raw_to_gains(raw, cases.gains))
-    return jax.vmap(simulate, in_axes=(None, 0, None, None))(arm, tuned, reference, config).metrics
+    arm_axis = 0 if arm.dh.ndim == 3 else None
+    run = jax.vmap(simulate, in_axes=(arm_axis, 0, None, None, None))
+    return run(arm, tuned, reference, config, model_arm).metrics
 
 
 def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
@@ -92,9 +99,9 @@ def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
     return jnp.mean(per_variant)
 
 
-def rollout_loss(raw, arm, cases, reference, config, weights, scale):
+def rollout_loss(raw, arm, cases, reference, config, weights, scale, model_arm=None):
     """(loss, metrics) for a batch of variants; differentiable in `raw`."""
-    metrics = batch_metrics(raw, arm, cases, reference, config)
+    metrics = batch_metrics(raw, arm, cases, reference, config, model_arm)
     return loss_from_metrics(metrics, weights, scale), metrics
 
 
@@ -137,6 +144,8 @@ def tune(
     optimizer,
     weights: LossWeights | None = None,
     log=print,
+    heldout_arm: Arm | None = None,
+    model_arm: Arm | None = None,
 ):
     """Gradient descent on the named gains over a batch of training variants.
 
@@ -150,6 +159,8 @@ def tune(
         optimizer: an optax transformation (see `make_optimizer`).
         weights: loss weights.
         log: called with one line per iteration.
+        heldout_arm: the held-out plants (default: `arm`).
+        model_arm: the controller's arm when the plants vary.
 
     Returns:
         (tuned Gains (unbatched), TuneHistory).
@@ -160,22 +171,26 @@ def tune(
         raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
     start_gains = jax.tree.map(lambda x: x[0], train_cases.gains)
     raw = gains_to_raw(start_gains, names)
+    heldout_arm = arm if heldout_arm is None else heldout_arm
     metrics_fn = jax.jit(batch_metrics, static_argnums=4)
-    base = metrics_fn(raw, arm, train_cases, reference, config)
+    base = metrics_fn(raw, arm, train_cases, reference, config, model_arm)
     scale = LossScale(
         jnp.mean(base.e_t), jnp.mean(base.peak_torque), jnp.mean(base.torque_variation)
     )
     grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnums=4)
-    heldout_fn = jax.jit(
-        lambda r: loss_from_metrics(
-            batch_metrics(r, arm, heldout_cases, reference, config), weights, scale
-        )
-    )
+
+    @jax.jit
+    def heldout_fn(r):
+        held = batch_metrics(r, heldout_arm, heldout_cases, reference, config, model_arm)
+        return loss_from_metrics(held, weights, scale)
+
     state = optimizer.init(raw)
     history = TuneHistory([], [], [], [])
     for it in range(iterations):
         tic = time.perf_counter()
-        (loss, _), grads = grad_fn(raw, arm, train_cases, reference, config, weights, scale)
+        (loss, _), grads = grad_fn(
+            raw, arm, train_cases, reference, config, weights, scale, model_arm
+        )
         held = heldout_fn(raw)
         gnorm = optax.global_norm(grads)
         updates, state = optimizer.update(grads, state, raw)

@@ -1,0 +1,65 @@
+"""The paper's qualitative results over the full 1000 s (Section 4)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxarm as ja
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ja.paper_arm()
+
+
+# One batch of five variants over the paper's 1000 s serves the tests below.
+VARIANTS = ("case1", "case4", "case5", "exact_quiet", "constant_force")
+
+
+@pytest.fixture(scope="module")
+def paper_runs(arm):
+    config = ja.SimConfig()
+    reference = ja.make_reference(arm, config)
+    case1 = ja.paper_case(1)
+    quiet = case1._replace(disturbance=case1.disturbance._replace(
+        torque=jnp.zeros(6), force=jnp.zeros(3)))  # fmt: skip
+    constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
+    batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), quiet, constant])
+    out = ja.simulate_batch(arm, batch, reference, config)
+    return {
+        name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)
+    }
+
+
+def error_norm(records):
+    return np.linalg.norm(records.position - records.desired, axis=1)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["case1", "case4", "case5"])
+def test_steady_tracking_and_recovery(paper_runs, name):
+    run = paper_runs[name]
+    t, err = run.records.time, error_norm(run.records)
+    assert not run.metrics.diverged
+    assert err[t >= 150].max() < 5e-3
+    assert err[(t > 50) & (t < 60)].max() > err[(t > 40) & (t < 50)].max()  # the switch-on shows
+    assert err[t >= 80].max() < 5e-3  # back below 5 mm within 30 s of the switch-on
+    assert run.metrics.settling_time < 30.0
+
+
+@pytest.mark.slow
+def test_force_estimate_converges_with_exact_model(paper_runs):
+    run = paper_runs["constant_force"].records
+    late = run.time > 300
+    force_error = np.linalg.norm(run.f_hat - run.f_ext, axis=1)[late]
+    assert force_error.max() < 0.05 * np.linalg.norm([40.0, 50.0, 0.0])
+
+
+@pytest.mark.slow
+def test_exact_model_without_disturbance_drives_s_to_zero(paper_runs):
+    run = paper_runs["exact_quiet"].records
+    late = run.time > 150
+    assert np.abs(run.surface[late]).max() < 1e-3
+    assert np.abs(run.surface[-1]).max() < 1e-5
+    assert error_norm(run)[late].max() < 1e-3
