@@ -47,7 +47,9 @@ class SimConfig:
             of the paper's scenario.
         divergence_bound: a total position error above this (m) marks the run diverged.
         settle_tolerance: error (m) that defines the settling time after the onset.
-        smooth_saturation: use tanh everywhere in sat (for gradient-based tuning).
+        smooth_saturation: for gradient-based tuning: tanh everywhere in sat, and a
+            sigmoid edge of relative width `DEAD_ZONE_SMOOTHING` on the dead zone of (31),
+            so that the rollout is a smooth function of the gains.
         record: keep the sampled traces (False: metrics only, for large batches).
         progress: report simulated time to `progress_hook` every 100 records.
     """
@@ -186,6 +188,7 @@ def make_reference(
     )
 
 
+DEAD_ZONE_SMOOTHING = 0.1  # relative width of the smoothed dead-zone edge (tuning only)
 progress_hook = None  # called with the simulated time(s) when SimConfig.progress is set
 
 
@@ -282,7 +285,11 @@ def loop_dynamics(
     qdd = acceleration(terms, state.qd, tau, tau_d, f_ext)
     with jax.named_scope("adaptive_laws"):
         l1 = jnp.sum(jnp.abs(s))
-        d_delta = jnp.where(l1 > g.gamma1, g.eta_delta * l1 - g.xi1 * state.delta, 0.0)
+        if config.smooth_saturation:  # a sigmoid edge in place of the dead zone's jump
+            active = jax.nn.sigmoid((l1 - g.gamma1) / (DEAD_ZONE_SMOOTHING * g.gamma1))
+        else:
+            active = (l1 > g.gamma1).astype(l1.dtype)
+        d_delta = active * (g.eta_delta * l1 - g.xi1 * state.delta)
         d_net = jax.tree.map(
             lambda x: case.use_network * x, adaptation(state.net, s, g.eta_w, g.eta_a, g.eta_b)
         )

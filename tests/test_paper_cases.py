@@ -14,7 +14,7 @@ def arm():
 
 
 # One batch of five variants over the paper's 1000 s serves the tests below.
-VARIANTS = ("case1", "case4", "case5", "exact_quiet", "constant_force")
+VARIANTS = ("case1", "case4", "case5", "constant_force")
 
 
 @pytest.fixture(scope="module")
@@ -22,10 +22,8 @@ def paper_runs(arm):
     config = ja.SimConfig()
     reference = ja.make_reference(arm, config)
     case1 = ja.paper_case(1)
-    quiet = case1._replace(disturbance=case1.disturbance._replace(
-        torque=jnp.zeros(6), force=jnp.zeros(3)))  # fmt: skip
     constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
-    batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), quiet, constant])
+    batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), constant])
     out = ja.simulate_batch(arm, batch, reference, config)
     return {
         name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)
@@ -57,9 +55,18 @@ def test_force_estimate_converges_with_exact_model(paper_runs):
 
 
 @pytest.mark.slow
-def test_exact_model_without_disturbance_drives_s_to_zero(paper_runs):
-    run = paper_runs["exact_quiet"].records
-    late = run.time > 150
-    assert np.abs(run.surface[late]).max() < 1e-3
-    assert np.abs(run.surface[-1]).max() < 1e-5
-    assert error_norm(run)[late].max() < 1e-3
+def test_exact_model_without_disturbance_drives_s_to_zero(arm):
+    # Law (13)'s eps_r/eta_p = 100 on the 0.127 kg m² wrist is past RK4's stability limit
+    # at 0.01 s: s_6 chatters there at about eta_p (invisible in the position, which joint
+    # 6 does not move). At 0.0025 s it is inside, and s goes to zero on every joint.
+    config = ja.SimConfig(horizon=200.0, step=0.0025, path_duration=1000.0)
+    reference = ja.make_reference(arm, config)
+    case1 = ja.paper_case(1)
+    quiet = case1._replace(disturbance=case1.disturbance._replace(
+        torque=jnp.zeros(6), force=jnp.zeros(3)))  # fmt: skip
+    run = jax.jit(ja.simulate, static_argnums=3)(arm, quiet, reference, config)
+    records = jax.tree.map(np.asarray, run.records)
+    late = records.time > 150
+    assert np.abs(records.surface[late]).max() < 1e-3
+    assert np.abs(records.surface[-1]).max() < 1e-5
+    assert error_norm(records)[late].max() < 1e-3
