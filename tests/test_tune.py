@@ -80,12 +80,14 @@ def test_gradient_is_finite_over_random_variants(arm):
     batch = ja.stack(cases)
     scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
 
-    def loss_one(case):
-        raw = _tune.gains_to_raw(case.gains, NAMES)
+    def loss_one(raw, case):
         one = jax.tree.map(lambda x: x[None], case)
         return _tune.rollout_loss(raw, arm, one, reference, config, _tune.LossWeights(), scale)[0]
 
-    grads = jax.jit(jax.vmap(jax.grad(lambda c: loss_one(c))))(batch)
+    # The gradient with respect to what is tuned: the unconstrained parameters. (A gain
+    # at 0, such as K_r in law (13), maps to raw = -inf, where softplus' slope is 0.)
+    raws = jax.vmap(lambda g: _tune.gains_to_raw(g, NAMES))(batch.gains)
+    grads = jax.jit(jax.vmap(jax.grad(loss_one)))(raws, batch)
     for leaf in jax.tree.leaves(grads):
         assert bool(jnp.all(jnp.isfinite(leaf)))
 
