@@ -453,67 +453,43 @@ def simulate(
     def inner(state, u):
         return rk4_step(rhs, state, h, u), None
 
-    @jax.checkpoint
-    def outer(carry, u):
-        state, acc, k = carry
-        state, _ = jax.lax.scan(inner, state, u)
-        k = k + 2 * sub
+    def sample(acc, state, k):
+        """Metrics and the record at grid index k (a record instant)."""
         t = reference.time[k]
         sig_k = signals(t, state, k)
         error = sig_k.position - reference.position[k]
         acc = _accumulate(
             acc, config, case.disturbance.onset, t, error, sig_k.f_ext - state.force, sig_k.tau
         )
+        record = Records(
+            t, sig_k.position, reference.position[k], sig_k.f_ext, state.force, sig_k.tau,
+            sig_k.surface, state.delta,
+        )  # fmt: skip
+        return acc, record
+
+    @jax.checkpoint
+    def outer(carry, u):
+        state, acc, k = carry
+        state, _ = jax.lax.scan(inner, state, u)
+        k = k + 2 * sub
+        acc, record = sample(acc, state, k)
         if config.progress:
             jax.lax.cond(
                 (k // (2 * sub)) % 100 == 0,
-                lambda: jax.debug.callback(_report_progress, t),
+                lambda: jax.debug.callback(_report_progress, reference.time[k]),
                 lambda: None,
             )
-        record = (
-            Records(
-                t,
-                sig_k.position,
-                reference.position[k],
-                sig_k.f_ext,
-                state.force,
-                sig_k.tau,
-                sig_k.surface,
-                state.delta,
-            )
-            if config.record
-            else None
-        )
-        return (state, acc, k), record
+        return (state, acc, k), record if config.record else None
 
-    sig0 = signals(reference.time[0], state0, 0)
-    error0 = sig0.position - reference.position[0]
     zero = jnp.zeros((), dtype)
+    tau0 = signals(reference.time[0], state0, 0).tau  # TV(τ) starts from τ(0)
     acc0 = _Accumulator(
-        jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, sig0.tau, jnp.array(True)
+        jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, tau0, jnp.array(True)
     )
-    acc0 = _accumulate(
-        acc0,
-        config,
-        case.disturbance.onset,
-        reference.time[0],
-        error0,
-        sig0.f_ext - state0.force,
-        sig0.tau,
-    )
+    acc0, first = sample(acc0, state0, 0)
     with jax.named_scope("closed_loop_scan"):
         (_, acc, _), records = jax.lax.scan(outer, (state0, acc0, 0), stages)
     if config.record:
-        first = Records(
-            reference.time[0],
-            sig0.position,
-            reference.position[0],
-            sig0.f_ext,
-            state0.force,
-            sig0.tau,
-            sig0.surface,
-            state0.delta,
-        )
         records = jax.tree.map(lambda a, b: jnp.concatenate([a[None], b]), first, records)
     return Rollout(records, _finish(acc, config, case, r + 1))
 
