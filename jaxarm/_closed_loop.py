@@ -28,7 +28,7 @@ from ._path import (
     paper_path,
 )
 from ._plant import PlantTerms, acceleration, plant_terms, rk4_step
-from ._smooth import safe_sqrt, saturation, sig
+from ._smooth import safe_sqrt, saturation, sig, smooth_abs, smooth_max, smooth_sig
 from ._wavelet import Wavelet, adaptation, output
 
 
@@ -47,9 +47,11 @@ class SimConfig:
             of the paper's scenario.
         divergence_bound: a total position error above this (m) marks the run diverged.
         settle_tolerance: error (m) that defines the settling time after the onset.
-        smooth_saturation: for gradient-based tuning: tanh everywhere in sat, and a
+        smooth: for gradient-based tuning: tanh everywhere in sat, a
             sigmoid edge of relative width `DEAD_ZONE_SMOOTHING` on the dead zone of (31),
-            so that the rollout is a smooth function of the gains.
+            sqrt(s² + w²) - w (w = `ABS_SMOOTHING`) for |s| in its ‖s‖₁, and the same
+            smoothing (w = `TORQUE_SMOOTHING`) of |τ| and max in the peak-torque and TV(τ)
+            metrics, so that the rollout and its loss are smooth functions of the gains.
         record: keep the sampled traces (False: metrics only, for large batches).
         progress: report simulated time to `progress_hook` every 100 records.
     """
@@ -61,7 +63,7 @@ class SimConfig:
     path_duration: float | None = None
     divergence_bound: float = 1.0
     settle_tolerance: float = 0.005
-    smooth_saturation: bool = False
+    smooth: bool = False
     record: bool = True
     progress: bool = False
 
@@ -189,6 +191,9 @@ def make_reference(
 
 
 DEAD_ZONE_SMOOTHING = 0.1  # relative width of the smoothed dead-zone edge (tuning only)
+ABS_SMOOTHING = 1e-3  # width of the smoothed |s| in ‖s‖₁ (tuning only); s in rad/s
+SIG_SMOOTHING = 1e-5  # width of the smoothed sig(x)^α in the surface (tuning only); rad, rad/s
+TORQUE_SMOOTHING = 1e-2  # N m: width of the smoothed |τ| and max in the metrics (tuning only)
 progress_hook = None  # called with the simulated time(s) when SimConfig.progress is set
 
 
@@ -229,16 +234,20 @@ class Signals(NamedTuple):
     position: jax.Array
 
 
-def _surface(case: Case, state: LoopState, t, desired, fs0):
+def _surface(case: Case, config: SimConfig, state: LoopState, t, desired, fs0):
     """s, s_c, θ̇_r, θ̈_r and the integrands of the surface family (7)-(9), (36)-(37)."""
     g = case.gains
     q_d, qd_d, qdd_d = desired
     error, rate = state.q - q_d, state.qd - qd_d
     alpha2 = g.alpha1 / (2 - g.alpha1)
     fs = case.use_fs * fs0 * jnp.exp(-g.phi * t)
-    d_error, d_rate = sig(error, g.alpha1), sig(rate, alpha2)
+    if config.smooth:
+        power = functools.partial(smooth_sig, width=SIG_SMOOTHING)
+    else:
+        power = sig
+    d_error, d_rate = power(error, g.alpha1), power(rate, alpha2)
     s_c = rate + g.c1 * state.int_error + g.c2 * state.int_rate - fs
-    d_surface = sig(s_c, g.alpha3)
+    d_surface = power(s_c, g.alpha3)
     s = s_c + g.c3 * state.int_surface
     qd_r = state.qd - s
     qdd_r = qdd_d - g.c1 * d_error - g.c2 * d_rate - g.phi * fs - g.c3 * d_surface
@@ -255,7 +264,7 @@ def _control(case: Case, config: SimConfig, terms: PlantTerms, state, s, qd_r, q
             + n.gravity * terms.gravity
             + n.hydro * terms.hydrodynamic(qdd_r)
         )
-        robust = (g.eps_r + state.delta) * saturation(s, g.eta_p, config.smooth_saturation)
+        robust = (g.eps_r + state.delta) * saturation(s, g.eta_p, config.smooth)
         f_hat = case.use_network * output(state.net, s)
         return model - f_hat - g.k_r * s - robust - terms.jacobian.T @ state.force
 
@@ -277,17 +286,18 @@ def loop_dynamics(
     t, desired = inputs
     g = case.gains
     with jax.named_scope("surface"):
-        s, qd_r, qdd_r, integrands = _surface(case, state, t, desired, fs0)
+        s, qd_r, qdd_r, integrands = _surface(case, config, state, t, desired, fs0)
     terms = plant_terms(arm, state.q, state.qd, qd_r)
     model_terms = terms if model_arm is None else plant_terms(model_arm, state.q, state.qd, qd_r)
     tau = _control(case, config, model_terms, state, s, qd_r, qdd_r)
     tau_d, f_ext = case.disturbance.at(t)
     qdd = acceleration(terms, state.qd, tau, tau_d, f_ext)
     with jax.named_scope("adaptive_laws"):
-        l1 = jnp.sum(jnp.abs(s))
-        if config.smooth_saturation:  # a sigmoid edge in place of the dead zone's jump
+        if config.smooth:  # smooth |s| and a sigmoid edge for the dead zone's jump
+            l1 = jnp.sum(smooth_abs(s, ABS_SMOOTHING))
             active = jax.nn.sigmoid((l1 - g.gamma1) / (DEAD_ZONE_SMOOTHING * g.gamma1))
         else:
+            l1 = jnp.sum(jnp.abs(s))
             active = (l1 > g.gamma1).astype(l1.dtype)
         d_delta = active * (g.eta_delta * l1 - g.xi1 * state.delta)
         d_net = jax.tree.map(
@@ -356,6 +366,14 @@ class _Accumulator(NamedTuple):
 def _accumulate(acc: _Accumulator, config, onset, t, error, force_error, tau) -> _Accumulator:
     norm = safe_sqrt(jnp.sum(error**2))
     after = t > onset
+    if config.smooth:  # the loss's peak and TV(τ) without kinks (tuning only)
+        peak = acc.peak_torque
+        for joint in range(tau.shape[-1]):
+            peak = smooth_max(peak, smooth_abs(tau[joint], TORQUE_SMOOTHING), TORQUE_SMOOTHING)
+        variation = jnp.sum(smooth_abs(tau - acc.last_tau, TORQUE_SMOOTHING))
+    else:
+        peak = jnp.maximum(acc.peak_torque, jnp.max(jnp.abs(tau)))
+        variation = jnp.sum(jnp.abs(tau - acc.last_tau))
     return _Accumulator(
         sq_error=acc.sq_error + error**2,
         sq_force=acc.sq_force + jnp.sum(force_error**2),
@@ -364,8 +382,8 @@ def _accumulate(acc: _Accumulator, config, onset, t, error, force_error, tau) ->
             after, jnp.maximum(acc.max_after_onset, norm), acc.max_after_onset
         ),
         last_violation=jnp.where(after & (norm > config.settle_tolerance), t, acc.last_violation),
-        peak_torque=jnp.maximum(acc.peak_torque, jnp.max(jnp.abs(tau))),
-        variation=acc.variation + jnp.sum(jnp.abs(tau - acc.last_tau)),
+        peak_torque=peak,
+        variation=acc.variation + variation,
         last_tau=tau,
         finite=acc.finite & jnp.all(jnp.isfinite(error)) & jnp.all(jnp.isfinite(tau)),
     )

@@ -11,7 +11,11 @@ import jax
 import jax.numpy as jnp
 
 # Below this |x| the derivative of sig(x)^α is taken at |x| = SIG_DERIVATIVE_FLOOR.
-SIG_DERIVATIVE_FLOOR = 1e-6
+# Far below any error the loop resolves: joint errors of 1e-7 rad are common once it
+# tracks, and a floor of 1e-6 biased the gradients of c1, α3 and the adaptive gains
+# by 1e-4 to 1e-2 against central differences. At 1e-12 the derivative stays finite
+# (at most α·1e12^(1-α)) and matches them.
+SIG_DERIVATIVE_FLOOR = 1e-12
 
 
 @jax.custom_jvp
@@ -33,11 +37,36 @@ def _sig_jvp(primals, tangents):
     return y, dy_dx * dx + y * log_mag * dalpha
 
 
+def smooth_sig(x: jax.Array, alpha: jax.Array, width: float) -> jax.Array:
+    """x (x² + w²)^((α-1)/2): sig(x)^α away from |x| ~ w, infinitely smooth at 0.
+
+    For tuning: sig's cusp at 0 (slope → ∞ for α < 1) makes a rollout only piecewise
+    smooth in the gains, and central differences that straddle a zero crossing of an
+    error or surface component disagree with the gradient.
+    """
+    return x * (x * x + width * width) ** ((alpha - 1) / 2)
+
+
 def safe_sqrt(x: jax.Array) -> jax.Array:
     """sqrt(x) for x >= 0 with gradient 0 (not inf or NaN) at x = 0; NaN stays NaN."""
     positive = x > 0
     root = jnp.sqrt(jnp.where(positive, x, 1.0))
     return jnp.where(positive, root, jnp.where(jnp.isnan(x), x, 0.0))
+
+
+def smooth_abs(x: jax.Array, width: float) -> jax.Array:
+    """sqrt(x² + w²) - w: |x| minus at most w, with a continuous derivative at 0.
+
+    For tuning: summed over every step of a rollout, the kinks of |x| at its zero
+    crossings make the loss only piecewise smooth, and central differences that
+    straddle one disagree with the gradient.
+    """
+    return jnp.sqrt(x * x + width * width) - width
+
+
+def smooth_max(a: jax.Array, b: jax.Array, width: float) -> jax.Array:
+    """(a + b + sqrt((a - b)² + w²)) / 2: max(a, b) plus at most w/2, smooth where a = b."""
+    return 0.5 * (a + b + jnp.sqrt((a - b) ** 2 + width * width))
 
 
 def saturation(s: jax.Array, width: jax.Array, smooth: bool = False) -> jax.Array:

@@ -3,8 +3,9 @@
 Gains are reparametrised so every step stays admissible: softplus for positive
 gains, a sigmoid for the exponents α₁, α₃ in (0, 1); α₂ = α₁/(2 - α₁) is derived
 inside the surface and never tuned alone. The rollout runs with
-`SimConfig(smooth_saturation=True)` (tanh in place of sat's jump) and the
-finite-derivative `sig` (see `jaxarm._smooth`), so the gradient is finite.
+`SimConfig(smooth=True)`: sat, the dead zone, sig, |s| and the metrics' max and
+|·| smoothed (see `jaxarm._closed_loop.SimConfig`), so the gradient is finite and
+agrees with central differences.
 """
 
 from __future__ import annotations
@@ -34,12 +35,36 @@ def _softplus_inverse(x):
     return x + jnp.log(-jnp.expm1(-x))  # log(exp(x) - 1), stable for large x
 
 
-def gains_to_raw(gains: Gains, names) -> dict:
+def gain_scales(gains: Gains, names) -> dict:
+    """Per-gain scales that put every positive gain's raw parameter at 0 at the start.
+
+    A positive gain is `scale · softplus(raw)` with scale = g₀ / log 2, so one unit of
+    raw moves c₁ = 9 and η_b = 0.01 by the same fraction (plain softplus moves large
+    gains by absolute amounts: a 0.1 step is 1 % of c₁ but 10 % of η_b). A gain that
+    starts at 0 gets scale 1.
+
+    Args:
+        gains: one (unbatched) `Gains`, the starting point.
+        names: which gains to tune.
+
+    Returns:
+        dict name -> scale array (α₁ and α₃ are not scaled).
+    """
+    scales = {}
+    for name in names:
+        if name not in UNIT_INTERVAL_GAINS:
+            value = jnp.asarray(getattr(gains, name))
+            scales[name] = jnp.where(value > 0, value / jnp.log(2.0), 1.0).astype(value.dtype)
+    return scales
+
+
+def gains_to_raw(gains: Gains, names, scales: dict | None = None) -> dict:
     """Unconstrained parameters for the named gains (logit for α, softplus⁻¹ else).
 
     Args:
         gains: one (unbatched) `Gains`.
         names: which gains to tune.
+        scales: from `gain_scales` (default: 1 for every gain).
 
     Returns:
         dict name -> raw array.
@@ -50,15 +75,19 @@ def gains_to_raw(gains: Gains, names) -> dict:
         if name in UNIT_INTERVAL_GAINS:
             raw[name] = jnp.log(value) - jnp.log1p(-value)
         else:
-            raw[name] = _softplus_inverse(value)
+            scale = 1.0 if scales is None else scales[name]
+            raw[name] = _softplus_inverse(value / scale)
     return raw
 
 
-def raw_to_gains(raw: dict, base: Gains) -> Gains:
+def raw_to_gains(raw: dict, base: Gains, scales: dict | None = None) -> Gains:
     """Gains with the tuned entries replaced, broadcast over `base`'s batch shape."""
     updates = {}
     for name, value in raw.items():
-        mapped = jax.nn.sigmoid(value) if name in UNIT_INTERVAL_GAINS else jax.nn.softplus(value)
+        if name in UNIT_INTERVAL_GAINS:
+            mapped = jax.nn.sigmoid(value)
+        else:
+            mapped = (1.0 if scales is None else scales[name]) * jax.nn.softplus(value)
         updates[name] = jnp.broadcast_to(mapped, jnp.shape(getattr(base, name)))
     return base._replace(**updates)
 
@@ -78,13 +107,20 @@ class LossScale(NamedTuple):
 
 
 def batch_metrics(
-    raw, arm: Arm, cases: Case, reference: Reference, config: SimConfig, model_arm=None
+    raw,
+    arm: Arm,
+    cases: Case,
+    reference: Reference,
+    config: SimConfig,
+    model_arm=None,
+    gain_scale: dict | None = None,
 ):
     """Metrics of a vmapped batch of variants under the tuned gains `raw`.
 
-    `arm` is one plant or a batch of them (then `model_arm` is the controller's).
+    `arm` is one plant or a batch of them (then `model_arm` is the controller's);
+    `gain_scale` is from `gain_scales` (default: unscaled softplus).
     """
-    tuned = cases._replace(gains=raw_to_gains(raw, cases.gains))
+    tuned = cases._replace(gains=raw_to_gains(raw, cases.gains, gain_scale))
     arm_axis = 0 if arm.dh.ndim == 3 else None
     run = jax.vmap(simulate, in_axes=(arm_axis, 0, None, None, None))
     return run(arm, tuned, reference, config, model_arm).metrics
@@ -99,9 +135,11 @@ def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
     return jnp.mean(per_variant)
 
 
-def rollout_loss(raw, arm, cases, reference, config, weights, scale, model_arm=None):
+def rollout_loss(
+    raw, arm, cases, reference, config, weights, scale, model_arm=None, gain_scale=None
+):
     """(loss, metrics) for a batch of variants; differentiable in `raw`."""
-    metrics = batch_metrics(raw, arm, cases, reference, config, model_arm)
+    metrics = batch_metrics(raw, arm, cases, reference, config, model_arm, gain_scale)
     return loss_from_metrics(metrics, weights, scale), metrics
 
 
@@ -153,7 +191,7 @@ def tune(
         arm: the plant.
         train_cases, heldout_cases: batched `Case`s sharing their starting gains.
         reference: from `make_reference(arm, config)`.
-        config: the training rollout (use smooth_saturation=True, record=False).
+        config: the training rollout (use smooth=True, record=False).
         names: gains to tune (subset of `TUNABLE_GAINS`).
         iterations: optimizer steps.
         optimizer: an optax transformation (see `make_optimizer`).
@@ -170,18 +208,18 @@ def tune(
     if unknown:
         raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
     start_gains = jax.tree.map(lambda x: x[0], train_cases.gains)
-    raw = gains_to_raw(start_gains, names)
+    gain_scale = gain_scales(start_gains, names)
+    raw = gains_to_raw(start_gains, names, gain_scale)
     heldout_arm = arm if heldout_arm is None else heldout_arm
     metrics_fn = jax.jit(batch_metrics, static_argnums=4)
-    base = metrics_fn(raw, arm, train_cases, reference, config, model_arm)
+    base = metrics_fn(raw, arm, train_cases, reference, config, model_arm, gain_scale)
     scale = LossScale(
         jnp.mean(base.e_t), jnp.mean(base.peak_torque), jnp.mean(base.torque_variation)
     )
     grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnums=4)
 
-    @jax.jit
-    def heldout_fn(r):
-        held = batch_metrics(r, heldout_arm, heldout_cases, reference, config, model_arm)
+    def heldout_fn(r):  # the same compiled metrics as above when the batch shapes agree
+        held = metrics_fn(r, heldout_arm, heldout_cases, reference, config, model_arm, gain_scale)
         return loss_from_metrics(held, weights, scale)
 
     state = optimizer.init(raw)
@@ -189,7 +227,7 @@ def tune(
     for it in range(iterations):
         tic = time.perf_counter()
         (loss, _), grads = grad_fn(
-            raw, arm, train_cases, reference, config, weights, scale, model_arm
+            raw, arm, train_cases, reference, config, weights, scale, model_arm, gain_scale
         )
         held = heldout_fn(raw)
         gnorm = optax.global_norm(grads)
@@ -202,7 +240,7 @@ def tune(
             trace.append(value)
         log(f"iteration {it + 1}/{iterations}  loss {float(loss):.4f}  held-out {float(held):.4f}  "
             f"|grad| {float(gnorm):.3g}  {seconds:.1f} s")  # fmt: skip
-    tuned = raw_to_gains(raw, start_gains)
+    tuned = raw_to_gains(raw, start_gains, gain_scale)
     return tuned, history
 
 

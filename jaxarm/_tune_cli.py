@@ -192,9 +192,7 @@ def main(args) -> int:
     os.makedirs(args.out, exist_ok=True)
     arms, train, model_arm = variant_set(tc, tc.train_variants, args.seed)
     held_arms, held, _ = variant_set(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset)
-    config = SimConfig(
-        horizon=tc.horizon, path_duration=1000.0, record=False, smooth_saturation=True
-    )
+    config = SimConfig(horizon=tc.horizon, path_duration=1000.0, record=False, smooth=True)
     reference = make_reference(paper_arm(), config)
     optimizer = make_optimizer(tc.learning_rate, tc.iterations, tc.schedule, tc.clip_norm)
     tic = time.perf_counter()

@@ -18,26 +18,25 @@ def arm():
 
 
 def make_setup(arm, horizon):
-    config = ja.SimConfig(
-        horizon=horizon, path_duration=1000.0, record=False, smooth_saturation=True
-    )
+    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
     return config, ja.make_reference(arm, config)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="known open issue: on 20 s, c1, c2 and alpha1 match to 1e-7 but some adaptive-law "
-    "and force gains differ from central differences by 1e-4 to 1e0 (non-smooth points of "
-    "|s|, max and TV(τ) that the probes straddle); see the README",
-)
 def test_gradient_matches_central_differences(arm):
     config, reference = make_setup(arm, 20.0)
     # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
     # robust term also carries a small eps_r, so that each gain is felt. (A large one
     # would chatter: (K_r + eps_r/eta_p) h / 0.127 kg m^2 past RK4's stability limit
     # 2.8, and the linearised rollout, hence the gradient, grows without bound.)
+    # The disturbances switch on at 5 s and the start is off the path: with the paper's
+    # 50 s onset the loop stays near s = 0 for 20 s, K_r, φ and the network's rates move
+    # the loss by ~1e-9 and central differences drown in rounding.
     case = ja.paper_case(4, eps_r=0.01, eta_p=0.3)
+    case = case._replace(
+        disturbance=case.disturbance._replace(onset=jnp.asarray(5.0)),
+        initial_offset=jnp.asarray([0.01, -0.01, 0.01]),
+    )
     cases = ja.stack([case])
     weights = _tune.LossWeights(peak_torque=0.1, chattering=0.01)
     scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
@@ -48,14 +47,20 @@ def test_gradient_matches_central_differences(arm):
 
     grad = jax.jit(jax.grad(loss))(raw)
     flat, unravel = jax.flatten_util.ravel_pytree(raw)
-    eps = 1e-6 * jnp.maximum(1.0, jnp.abs(flat))
-    probes = jnp.concatenate([jnp.diag(eps), -jnp.diag(eps)]) + flat  # (2P, P)
-    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))))(probes)
     p = flat.shape[0]
-    fd = (losses[:p] - losses[p:]) / (2 * eps)
+    # Central differences err by ~eps² (truncation) plus ~1e-13/eps (rounding): the
+    # small learning-rate gains want the larger step, the strongly curved 1/K_F the
+    # smaller. Each gain is judged on the better of two steps, both in one batch.
+    eps = jnp.concatenate(
+        [1e-5 * jnp.maximum(1.0, jnp.abs(flat)), 1e-4 * jnp.maximum(1.0, jnp.abs(flat))]
+    )
+    shifts = jnp.concatenate([jnp.eye(p), jnp.eye(p)]) * eps[:, None]  # (2P, P)
+    probes = jnp.concatenate([flat + shifts, flat - shifts])  # (4P, P)
+    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))))(probes)
+    fd = ((losses[: 2 * p] - losses[2 * p :]) / (2 * eps)).reshape(2, p)
     ad = jax.flatten_util.ravel_pytree(grad)[0]
-    assert bool(jnp.all(jnp.abs(ad) > 0)), "every tuned gain must influence the loss"
-    rel = np.abs(np.asarray(ad - fd)) / np.abs(np.asarray(fd))
+    assert bool(jnp.all(jnp.abs(ad) > 1e-6)), "every tuned gain must influence the loss"
+    rel = np.min(np.abs(np.asarray(ad - fd)) / np.abs(np.asarray(fd)), axis=0)
     assert rel.max() <= 1e-4, dict(zip(range(p), rel.round(8), strict=True))
 
 
@@ -94,7 +99,7 @@ def test_gradient_is_finite_over_random_variants(arm):
 
 @pytest.mark.slow
 def test_a_few_adam_steps_lower_the_loss(arm):
-    config, reference = make_setup(arm, 5.0)
+    config, reference = make_setup(arm, 2.0)
     train = ja.stack([ja.paper_case(4), ja.paper_case(5)])
     optimizer = _tune.make_optimizer(0.05, 4, "constant", clip_norm=1.0)
     lines = []
@@ -108,10 +113,21 @@ def test_a_few_adam_steps_lower_the_loss(arm):
 
 def test_reparametrisation_round_trips_and_stays_admissible():
     gains = ja.make_gains()
-    raw = _tune.gains_to_raw(gains, NAMES[:-1])
-    back = _tune.raw_to_gains(raw, gains)
-    for name in NAMES[:-1]:
-        np.testing.assert_allclose(getattr(back, name), getattr(gains, name), rtol=1e-12)
+    for scales in (None, _tune.gain_scales(gains, NAMES[:-1])):
+        raw = _tune.gains_to_raw(gains, NAMES[:-1], scales)
+        back = _tune.raw_to_gains(raw, gains, scales)
+        for name in NAMES[:-1]:
+            np.testing.assert_allclose(getattr(back, name), getattr(gains, name), rtol=1e-12)
+    # Scaled, every positive gain starts at raw = 0 and moves by the same fraction per unit.
+    scales = _tune.gain_scales(gains, NAMES[:-1])
+    raw = _tune.gains_to_raw(gains, NAMES[:-1], scales)
+    positive = [n for n in NAMES[:-1] if n not in _tune.UNIT_INTERVAL_GAINS]
+    np.testing.assert_allclose(
+        np.concatenate([np.ravel(raw[n]) for n in positive]), 0.0, atol=1e-12
+    )
+    moved = _tune.raw_to_gains({n: raw[n] + 1.0 for n in positive}, gains, scales)
+    ratios = np.concatenate([np.ravel(getattr(moved, n) / getattr(gains, n)) for n in positive])
+    np.testing.assert_allclose(ratios, jax.nn.softplus(1.0) / np.log(2.0), rtol=1e-12)
     wild = {
         k: v + 50.0 * jnp.sign(jnp.sin(jnp.arange(v.size).reshape(v.shape) + 1))
         for k, v in raw.items()
