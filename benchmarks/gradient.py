@@ -4,7 +4,10 @@
 
 The issue asks for 1000 s rollouts; on a 2-core CPU a 1000 s forward pass of one
 variant takes about a minute, so the default horizon is shorter: pass --horizon 1000
-on a faster machine. Peak memory is the process's maximum resident set.
+on a faster machine. Memory is XLA's own account of the compiled gradient
+(arguments, outputs and temporaries, `Compiled.memory_analysis()`); the checkpointed
+scan keeps one loop state per record, so it grows linearly with the horizon and the
+1000 s column scales it (a projection, not a measurement).
 """
 
 from __future__ import annotations
@@ -17,16 +20,14 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-from _common import machine, peak_memory_mib  # noqa: E402
+from _common import machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 from jaxarm import _tune  # noqa: E402
 
 
 def setup(arm, horizon):
-    config = ja.SimConfig(
-        horizon=horizon, path_duration=1000.0, record=False, smooth_saturation=True
-    )
+    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
     return config, ja.make_reference(arm, config)
 
 
@@ -44,15 +45,22 @@ def main() -> None:
     config, reference = setup(arm, args.horizon)
     print(f"float64, horizon {args.horizon:g} s, step {config.step} s, case 4 variants, "
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
-    print("| batch | forward (s) | gradient (s) | gradient / forward | peak RSS (MiB) |")
-    print("|---|---|---|---|---|")
+    print("| batch | forward (s) | gradient (s) | gradient / forward | gradient memory (MiB) "
+          "| projected at 1000 s (MiB) |")  # fmt: skip
+    print("|---|---|---|---|---|---|")
     for b in [int(x) for x in args.batches.split(",")]:
         cases = ja.stack([ja.paper_case(4)] * b)
-        raw = _tune.gains_to_raw(jax.tree.map(lambda x: x[0], cases.gains), names)
-        loss = lambda r, cases=cases: _tune.rollout_loss(  # noqa: E731
-            r, arm, cases, reference, config, weights, scale
+        gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
+        raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
+        loss = lambda r, cases=cases, gain_scale=gain_scale: _tune.rollout_loss(  # noqa: E731
+            r, arm, cases, reference, config, weights, scale, None, gain_scale
         )[0]
-        forward, grad = jax.jit(loss), jax.jit(jax.grad(loss))
+        forward = jax.jit(loss).lower(raw).compile()
+        grad = jax.jit(jax.grad(loss)).lower(raw).compile()
+        memory = grad.memory_analysis()
+        mib = (
+            memory.temp_size_in_bytes + memory.argument_size_in_bytes + memory.output_size_in_bytes
+        ) / 2**20
         jax.block_until_ready(forward(raw))
         jax.block_until_ready(grad(raw))
         tic = time.perf_counter()
@@ -61,7 +69,8 @@ def main() -> None:
         tic = time.perf_counter()
         jax.block_until_ready(grad(raw))
         g_s = time.perf_counter() - tic
-        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {peak_memory_mib():.0f} |")
+        projected = mib * 1000.0 / args.horizon
+        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} | {projected:.0f} |")
     print("\n| horizon (s) | ‖∇ loss‖ (raw gains) |\n|---|---|")
     for horizon in [float(x) for x in args.norm_horizons.split(",")]:
         print(f"| {horizon:g} | {gradient_norm(arm, horizon, names, weights, scale):.4g} |")
@@ -70,10 +79,13 @@ def main() -> None:
 def gradient_norm(arm, horizon, names, weights, scale) -> float:
     config, reference = setup(arm, horizon)
     cases = ja.stack([ja.paper_case(4)])
-    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names)
+    gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
+    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
 
     def loss(r):
-        return _tune.rollout_loss(r, arm, cases, reference, config, weights, scale)[0]
+        return _tune.rollout_loss(
+            r, arm, cases, reference, config, weights, scale, None, gain_scale
+        )[0]
 
     grads = jax.jit(jax.grad(loss))(raw)
     return float(jnp.sqrt(sum(jnp.sum(g**2) for g in jax.tree.leaves(grads))))
