@@ -224,22 +224,37 @@ def tune(
 
     state = optimizer.init(raw)
     history = TuneHistory([], [], [], [])
+    # A step can leave RK4's stability region (e.g. K_r past ~36 at 0.01 s): a variant
+    # diverges and the loss is NaN. Then go back to the last gains with a finite loss
+    # and halve the step from there on.
+    good, step_scale = (raw, state), 1.0
     for it in range(iterations):
         tic = time.perf_counter()
         (loss, _), grads = grad_fn(
             raw, arm, train_cases, reference, config, weights, scale, model_arm, gain_scale
         )
-        held = heldout_fn(raw)
-        gnorm = optax.global_norm(grads)
-        updates, state = optimizer.update(grads, state, raw)
-        raw = optax.apply_updates(raw, updates)
+        gnorm = optax.tree.norm(grads)
+        finite = bool(jnp.isfinite(loss) & jnp.isfinite(gnorm))
+        if finite:
+            good = (raw, state)
+            held = heldout_fn(raw)
+            updates, state = optimizer.update(grads, state, raw)
+            updates = optax.tree.scale(step_scale, updates)
+            raw = optax.apply_updates(raw, updates)
+        else:
+            held = jnp.nan
+            (raw, state), step_scale = good, 0.5 * step_scale
         seconds = time.perf_counter() - tic
         for trace, value in zip(
             history, (float(loss), float(held), float(gnorm), seconds), strict=True
         ):
             trace.append(value)
+        note = "" if finite else f"  not finite: back to the last good gains, step x{step_scale:g}"
         log(f"iteration {it + 1}/{iterations}  loss {float(loss):.4f}  held-out {float(held):.4f}  "
-            f"|grad| {float(gnorm):.3g}  {seconds:.1f} s")  # fmt: skip
+            f"|grad| {float(gnorm):.3g}  {seconds:.1f} s{note}")  # fmt: skip
+    final = metrics_fn(raw, arm, train_cases, reference, config, model_arm, gain_scale)
+    if not bool(jnp.isfinite(loss_from_metrics(final, weights, scale))):
+        raw = good[0]  # the last step diverged: keep the last gains that did not
     tuned = raw_to_gains(raw, start_gains, gain_scale)
     return tuned, history
 
