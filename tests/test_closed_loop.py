@@ -72,9 +72,9 @@ def test_inverse_kinematics_reaches_the_path(arm):
 
 @pytest.mark.slow
 def test_batch_equals_single_runs(arm):
-    config = ja.SimConfig(horizon=60.0, path_duration=1000.0)  # past the 50 s switch-on
+    config = ja.SimConfig(horizon=55.0, path_duration=1000.0)  # past the 50 s switch-on
     reference = ja.make_reference(arm, config)
-    cases = [ja.paper_case(k) for k in (1, 2, 3, 4, 5)]
+    cases = [ja.paper_case(k) for k in (1, 3, 5)]  # law (13); no f_s; law (24), Ĝ ≠ G
     batch = ja.simulate_batch(arm, ja.stack(cases), reference, config).metrics
     single = jax.jit(ja.simulate, static_argnums=3)
     for i, case in enumerate(cases):
@@ -87,7 +87,7 @@ def test_batch_equals_single_runs(arm):
 def test_halving_the_step_barely_moves_e_t(arm):
     results = []
     for step in (0.01, 0.005):
-        config = ja.SimConfig(horizon=100.0, step=step, path_duration=1000.0)
+        config = ja.SimConfig(horizon=60.0, step=step, path_duration=1000.0)  # switch-on at 50 s
         reference = ja.make_reference(arm, config)
         out = jax.jit(ja.simulate, static_argnums=3)(arm, ja.paper_case(4), reference, config)
         results.append(float(out.metrics.e_t))

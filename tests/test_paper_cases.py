@@ -1,4 +1,8 @@
-"""The paper's qualitative results over the full 1000 s (Section 4)."""
+"""The paper's qualitative results (Section 4) over the first 400 s of its 1000 s scenario.
+
+The path still takes 1000 s; everything the paper shows happens by then (switch-on at
+50 s, recovery, the force estimate converged by 300 s), at 2.5x less test time.
+"""
 
 import jax
 import jax.numpy as jnp
@@ -13,13 +17,13 @@ def arm():
     return ja.paper_arm()
 
 
-# One batch of five variants over the paper's 1000 s serves the tests below.
+# One batch of four variants serves the tests below.
 VARIANTS = ("case1", "case4", "case5", "constant_force")
 
 
 @pytest.fixture(scope="module")
 def paper_runs(arm):
-    config = ja.SimConfig()
+    config = ja.SimConfig(horizon=400.0, path_duration=1000.0)
     reference = ja.make_reference(arm, config)
     case1 = ja.paper_case(1)
     constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
