@@ -1,0 +1,67 @@
+"""The gradient of a 20 s rollout loss against central differences, for every tuned gain.
+
+In a file of its own so that pytest-xdist runs it beside the other tuning tests.
+"""
+
+import jax
+import jax.flatten_util
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxarm as ja
+from jaxarm import _tune
+
+NAMES = _tune.TUNABLE_GAINS
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ja.paper_arm()
+
+
+def make_setup(arm, horizon):
+    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
+    return config, ja.make_reference(arm, config)
+
+
+@pytest.mark.slow
+def test_gradient_matches_central_differences(arm):
+    config, reference = make_setup(arm, 20.0)
+    # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
+    # robust term also carries a small eps_r, so that each gain is felt. (A large one
+    # would chatter: (K_r + eps_r/eta_p) h / 0.127 kg m^2 past RK4's stability limit
+    # 2.8, and the linearised rollout, hence the gradient, grows without bound.)
+    # The disturbances switch on at 5 s and the start is off the path: with the paper's
+    # 50 s onset the loop stays near s = 0 for 20 s, K_r, φ and the network's rates move
+    # the loss by ~1e-9 and central differences drown in rounding.
+    case = ja.paper_case(4, eps_r=0.01, eta_p=0.3)
+    case = case._replace(
+        disturbance=case.disturbance._replace(onset=jnp.asarray(5.0)),
+        initial_offset=jnp.asarray([0.01, -0.01, 0.01]),
+    )
+    cases = ja.stack([case])
+    weights = _tune.LossWeights(peak_torque=0.1, chattering=0.01)
+    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    raw = _tune.gains_to_raw(case.gains, NAMES)
+
+    def loss(r):
+        return _tune.rollout_loss(r, arm, cases, reference, config, weights, scale)[0]
+
+    grad = jax.jit(jax.grad(loss))(raw)
+    flat, unravel = jax.flatten_util.ravel_pytree(raw)
+    p = flat.shape[0]
+    # Central differences err by ~eps² (truncation) plus ~1e-13/eps (rounding): the
+    # small learning-rate gains want the larger step, the strongly curved 1/K_F the
+    # smaller. Each gain is judged on the better of two steps, both in one batch.
+    eps = jnp.concatenate(
+        [1e-5 * jnp.maximum(1.0, jnp.abs(flat)), 1e-4 * jnp.maximum(1.0, jnp.abs(flat))]
+    )
+    shifts = jnp.concatenate([jnp.eye(p), jnp.eye(p)]) * eps[:, None]  # (2P, P)
+    probes = jnp.concatenate([flat + shifts, flat - shifts])  # (4P, P)
+    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))))(probes)
+    fd = ((losses[: 2 * p] - losses[2 * p :]) / (2 * eps)).reshape(2, p)
+    ad = jax.flatten_util.ravel_pytree(grad)[0]
+    assert bool(jnp.all(jnp.abs(ad) > 1e-6)), "every tuned gain must influence the loss"
+    rel = np.min(np.abs(np.asarray(ad - fd)) / np.abs(np.asarray(fd)), axis=0)
+    assert rel.max() <= 1e-4, dict(zip(range(p), rel.round(8), strict=True))
