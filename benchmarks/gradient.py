@@ -6,8 +6,8 @@ The issue asks for 1000 s rollouts; on a 2-core CPU a 1000 s forward pass of one
 variant takes about a minute, so the default horizon is shorter: pass --horizon 1000
 on a faster machine. Memory is XLA's own account of the compiled gradient
 (arguments, outputs and temporaries, `Compiled.memory_analysis()`); the checkpointed
-scan keeps one loop state per record, so it grows linearly with the horizon and the
-1000 s column scales it (a projection, not a measurement).
+scan keeps one loop state per record, so memory grows linearly with the horizon: the
+horizon table gives the slope.
 """
 
 from __future__ import annotations
@@ -45,9 +45,8 @@ def main() -> None:
     config, reference = setup(arm, args.horizon)
     print(f"float64, horizon {args.horizon:g} s, step {config.step} s, case 4 variants, "
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
-    print("| batch | forward (s) | gradient (s) | gradient / forward | gradient memory (MiB) "
-          "| projected at 1000 s (MiB) |")  # fmt: skip
-    print("|---|---|---|---|---|---|")
+    print("| batch | forward (s) | gradient (s) | gradient / forward | gradient memory (MiB) |")
+    print("|---|---|---|---|---|")
     for b in [int(x) for x in args.batches.split(",")]:
         cases = ja.stack([ja.paper_case(4)] * b)
         gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
@@ -57,10 +56,7 @@ def main() -> None:
         )[0]
         forward = jax.jit(loss).lower(raw).compile()
         grad = jax.jit(jax.grad(loss)).lower(raw).compile()
-        memory = grad.memory_analysis()
-        mib = (
-            memory.temp_size_in_bytes + memory.argument_size_in_bytes + memory.output_size_in_bytes
-        ) / 2**20
+        mib = compiled_mib(grad)
         jax.block_until_ready(forward(raw))
         jax.block_until_ready(grad(raw))
         tic = time.perf_counter()
@@ -69,14 +65,23 @@ def main() -> None:
         tic = time.perf_counter()
         jax.block_until_ready(grad(raw))
         g_s = time.perf_counter() - tic
-        projected = mib * 1000.0 / args.horizon
-        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} | {projected:.0f} |")
-    print("\n| horizon (s) | ‖∇ loss‖ (raw gains) |\n|---|---|")
+        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} |")
+    print(
+        "\n| horizon (s) | ‖∇ loss‖ (raw gains) | gradient memory, batch 1 (MiB) |\n|---|---|---|"
+    )
     for horizon in [float(x) for x in args.norm_horizons.split(",")]:
-        print(f"| {horizon:g} | {gradient_norm(arm, horizon, names, weights, scale):.4g} |")
+        norm, mib = gradient_norm(arm, horizon, names, weights, scale)
+        print(f"| {horizon:g} | {norm:.4g} | {mib:.1f} |")
 
 
-def gradient_norm(arm, horizon, names, weights, scale) -> float:
+def compiled_mib(compiled) -> float:
+    memory = compiled.memory_analysis()
+    total = memory.temp_size_in_bytes + memory.argument_size_in_bytes + memory.output_size_in_bytes
+    return total / 2**20
+
+
+def gradient_norm(arm, horizon, names, weights, scale):
+    """‖∇ loss‖ of one case-4 rollout over `horizon`, and the compiled gradient's memory."""
     config, reference = setup(arm, horizon)
     cases = ja.stack([ja.paper_case(4)])
     gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
@@ -87,8 +92,10 @@ def gradient_norm(arm, horizon, names, weights, scale) -> float:
             r, arm, cases, reference, config, weights, scale, None, gain_scale
         )[0]
 
-    grads = jax.jit(jax.grad(loss))(raw)
-    return float(jnp.sqrt(sum(jnp.sum(g**2) for g in jax.tree.leaves(grads))))
+    grad = jax.jit(jax.grad(loss)).lower(raw).compile()
+    grads = grad(raw)
+    norm = float(jnp.sqrt(sum(jnp.sum(g**2) for g in jax.tree.leaves(grads))))
+    return norm, compiled_mib(grad)
 
 
 if __name__ == "__main__":
