@@ -49,6 +49,7 @@ class SimConfig:
         settle_tolerance: error (m) that defines the settling time after the onset.
         smooth: for gradient-based tuning: tanh everywhere in sat, a
             sigmoid edge of relative width `DEAD_ZONE_SMOOTHING` on the dead zone of (31),
+            x (x² + w²)^((α-1)/2) (w = `SIG_SMOOTHING`) for sig(x)^α in the surfaces,
             sqrt(s² + w²) - w (w = `ABS_SMOOTHING`) for |s| in its ‖s‖₁, and the same
             smoothing (w = `TORQUE_SMOOTHING`) of |τ| and max in the peak-torque and TV(τ)
             metrics, so that the rollout and its loss are smooth functions of the gains.
