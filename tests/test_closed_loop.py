@@ -70,7 +70,7 @@ def test_inverse_kinematics_reaches_the_path(arm):
         q = result.q
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_batch_equals_single_runs(arm):
     config = ja.SimConfig(horizon=55.0, path_duration=1000.0)  # past the 50 s switch-on
     reference = ja.make_reference(arm, config)
@@ -83,7 +83,7 @@ def test_batch_equals_single_runs(arm):
             np.testing.assert_allclose(getattr(batch, field)[i], getattr(alone, field), rtol=1e-9)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_halving_the_step_barely_moves_e_t(arm):
     results = []
     for step in (0.01, 0.005):

@@ -58,7 +58,7 @@ def test_force_estimate_converges_with_exact_model(paper_runs):
     assert force_error.max() < 0.05 * np.linalg.norm([40.0, 50.0, 0.0])
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_exact_model_without_disturbance_drives_s_to_zero(arm):
     # Law (13)'s eps_r/eta_p = 100 on the 0.127 kg m² wrist is past RK4's stability limit
     # at 0.01 s: s_6 chatters there at about eta_p (invisible in the position, which joint
