@@ -15,19 +15,9 @@ from jaxarm import _tune
 NAMES = _tune.TUNABLE_GAINS
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
-
-
-def make_setup(arm, horizon):
-    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
-    return config, ja.make_reference(arm, config)
-
-
 @pytest.mark.slow
-def test_gradient_matches_central_differences(arm):
-    config, reference = make_setup(arm, 20.0)
+def test_gradient_matches_central_differences(arm, tuning_setup):
+    config, reference = tuning_setup(20.0)
     # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
     # robust term also carries a small eps_r, so that each gain is felt. (A large one
     # would chatter: (K_r + eps_r/eta_p) h / 0.127 kg m^2 past RK4's stability limit

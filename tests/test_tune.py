@@ -15,19 +15,9 @@ from jaxarm import _tune
 NAMES = _tune.TUNABLE_GAINS
 
 
-@pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
-
-
-def make_setup(arm, horizon):
-    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
-    return config, ja.make_reference(arm, config)
-
-
 @pytest.mark.slow
-def test_gradient_is_finite_over_random_variants(arm):
-    config, reference = make_setup(arm, 1.0)
+def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
+    config, reference = tuning_setup(1.0)
     rng = np.random.default_rng(0)
     on_path = jnp.asarray(ja.paper_path().point(jnp.asarray(0.0)) - reference.initial_position)
     cases = []
@@ -59,8 +49,8 @@ def test_gradient_is_finite_over_random_variants(arm):
 
 
 @pytest.mark.slow
-def test_a_few_adam_steps_lower_the_loss(arm):
-    config, reference = make_setup(arm, 2.0)
+def test_a_few_adam_steps_lower_the_loss(arm, tuning_setup):
+    config, reference = tuning_setup(2.0)
     train = ja.stack([ja.paper_case(4), ja.paper_case(5)])
     optimizer = _tune.make_optimizer(0.05, 4, "constant", clip_norm=1.0)
     lines = []
