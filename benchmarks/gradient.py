@@ -47,11 +47,11 @@ def main() -> None:
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
     print("| batch | forward (s) | gradient (s) | gradient / forward | gradient memory (MiB) |")
     print("|---|---|---|---|---|")
+    gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
+    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
     for b in [int(x) for x in args.batches.split(",")]:
         cases = ja.stack([ja.paper_case(4)] * b)
-        gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
-        raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
-        loss = lambda r, cases=cases, gain_scale=gain_scale: _tune.rollout_loss(  # noqa: E731
+        loss = lambda r, cases=cases: _tune.rollout_loss(  # noqa: E731
             r, arm, cases, reference, config, weights, scale, None, gain_scale
         )[0]
         forward = jax.jit(loss).lower(raw).compile()

@@ -159,8 +159,8 @@ def rk4_step(f: Callable, x, h, inputs):
     """One classical Runge-Kutta step of ẋ = f(u, x) for any pytree state x.
 
     The four stages run as a `lax.scan`, so f is traced and compiled once, not four
-    times: the closed loop compiles about three times faster than with the stages
-    unrolled, at the same run time.
+    times (for the closed loop, measured back to back: compile 39.8 s -> 27.9 s and
+    run 2.81 s -> 1.89 s than with the stages unrolled; see the README).
 
     Args:
         f: (u, x) -> ẋ with the structure of x.
