@@ -26,16 +26,7 @@ from ._closed_loop import simulate as simulate
 from ._closed_loop import simulate_batch as simulate_batch
 from ._dynamics import LinkInertia as LinkInertia
 from ._dynamics import christoffel_product as christoffel_product
-from ._dynamics import coriolis_matrix as coriolis_matrix
-from ._dynamics import coriolis_product as coriolis_product
-from ._dynamics import gravity as gravity
 from ._dynamics import link_inertia as link_inertia
-from ._dynamics import mass_matrix as mass_matrix
-from ._hydro import added_mass_matrix as added_mass_matrix
-from ._hydro import added_mass_velocity_torque as added_mass_velocity_torque
-from ._hydro import buoyancy_torque as buoyancy_torque
-from ._hydro import drag_torque as drag_torque
-from ._hydro import hydrodynamic_torque as hydrodynamic_torque
 from ._kinematics import IKResult as IKResult
 from ._kinematics import forward_kinematics as forward_kinematics
 from ._kinematics import geometric_jacobian as geometric_jacobian
@@ -48,13 +39,27 @@ from ._path import Path as Path
 from ._path import make_path as make_path
 from ._path import paper_path as paper_path
 from ._plant import PlantTerms as PlantTerms
-from ._plant import forward_dynamics as forward_dynamics
-from ._plant import plant_terms as plant_terms
+from ._plant import acceleration as acceleration
 from ._plant import rk4_step as rk4_step
+from ._recursive import SpatialArm as SpatialArm
+from ._recursive import added_mass_matrix as added_mass_matrix
+from ._recursive import added_mass_velocity_torque as added_mass_velocity_torque
+from ._recursive import buoyancy_torque as buoyancy_torque
+from ._recursive import coriolis_matrix as coriolis_matrix
+from ._recursive import coriolis_product as coriolis_product
+from ._recursive import drag_torque as drag_torque
+from ._recursive import forward_dynamics as forward_dynamics
+from ._recursive import gravity as gravity
+from ._recursive import hydrodynamic_torque as hydrodynamic_torque
+from ._recursive import mass_matrix as mass_matrix
+from ._recursive import plant_terms as plant_terms
+from ._recursive import spatial_arm as spatial_arm
+from ._recursive import spatial_plant_terms as spatial_plant_terms
 from ._urdf import to_urdf as to_urdf
 from ._wavelet import Wavelet as Wavelet
 
 __version__ = "0.1.0"
+from . import oracle as oracle
 from ._sweep import SweepResult as SweepResult
 from ._sweep import Variants as Variants
 from ._sweep import make_variants as make_variants

@@ -27,9 +27,13 @@ from ._path import (
     desired_motion,
     paper_path,
 )
-from ._plant import PlantTerms, acceleration, plant_terms, rk4_step
+from ._plant import PlantTerms, acceleration, matvec, rk4_step
+from ._plant import plant_terms as autodiff_plant_terms
+from ._recursive import spatial_arm, spatial_plant_terms
 from ._smooth import safe_sqrt, saturation, sig, smooth_abs, smooth_max, smooth_sig
 from ._wavelet import Wavelet, adaptation, output
+
+DYNAMICS = ("recursive", "autodiff")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,6 +59,9 @@ class SimConfig:
             metrics, so that the rollout and its loss are smooth functions of the gains.
         record: keep the sampled traces (False: metrics only, for large batches).
         progress: report simulated time to `progress_hook` every 100 records.
+        dynamics: "recursive" (default: spatial recursions, `jaxarm.plant_terms`) or
+            "autodiff" (the slower oracle, `jaxarm.oracle.plant_terms`); the same
+            plant, for side-by-side checks and benchmarks.
     """
 
     horizon: float = 1000.0
@@ -67,8 +74,11 @@ class SimConfig:
     smooth: bool = False
     record: bool = True
     progress: bool = False
+    dynamics: str = "recursive"
 
     def __post_init__(self):
+        if self.dynamics not in DYNAMICS:
+            raise ValueError(f"SimConfig.dynamics must be one of {DYNAMICS}, got {self.dynamics!r}")
         for name in ("horizon", "step", "record_interval", "divergence_bound", "settle_tolerance"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -260,14 +270,24 @@ def _control(case: Case, config: SimConfig, terms: PlantTerms, state, s, qd_r, q
     g, n = case.gains, case.nominal
     with jax.named_scope("control_law"):
         model = (
-            n.mass * terms.mass @ qdd_r
+            n.mass * matvec(terms.mass, qdd_r)
             + n.coriolis * terms.coriolis_reference
             + n.gravity * terms.gravity
             + n.hydro * terms.hydrodynamic(qdd_r)
         )
         robust = (g.eps_r + state.delta) * saturation(s, g.eta_p, config.smooth)
         f_hat = case.use_network * output(state.net, s)
-        return model - f_hat - g.k_r * s - robust - terms.jacobian.T @ state.force
+        jt_force = jnp.sum(terms.jacobian * state.force[:, None], axis=0)
+        return model - f_hat - g.k_r * s - robust - jt_force
+
+
+def plant_model(arm: Arm, config: SimConfig):
+    """(q, q̇, v) -> `PlantTerms` of `arm` by `config.dynamics`; the arm's
+    state-independent part is computed here, once, not at every evaluation."""
+    if config.dynamics == "autodiff":
+        return lambda q, qd, v: autodiff_plant_terms(arm, q, qd, v)
+    spatial = spatial_arm(arm)
+    return lambda q, qd, v: spatial_plant_terms(spatial, q, qd, v)
 
 
 def loop_dynamics(
@@ -284,15 +304,21 @@ def loop_dynamics(
         state: `LoopState`.
         model_arm: the arm the controller's model is built on (default: the plant).
     """
+    plant = plant_model(arm, config)
+    model = None if model_arm is None else plant_model(model_arm, config)
+    return _loop_dynamics(plant, model, case, config, fs0, inputs, state)
+
+
+def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, state: LoopState):
     t, desired = inputs
     g = case.gains
     with jax.named_scope("surface"):
         s, qd_r, qdd_r, integrands = _surface(case, config, state, t, desired, fs0)
-    terms = plant_terms(arm, state.q, state.qd, qd_r)
-    model_terms = terms if model_arm is None else plant_terms(model_arm, state.q, state.qd, qd_r)
+    terms = plant(state.q, state.qd, qd_r)
+    model_terms = terms if model is None else model(state.q, state.qd, qd_r)
     tau = _control(case, config, model_terms, state, s, qd_r, qdd_r)
     tau_d, f_ext = case.disturbance.at(t)
-    qdd = acceleration(terms, state.qd, tau, tau_d, f_ext)
+    qdd = acceleration(terms, tau, tau_d, f_ext)
     with jax.named_scope("adaptive_laws"):
         if config.smooth:  # smooth |s| and a sigmoid edge for the dead zone's jump
             l1 = jnp.sum(smooth_abs(s, ABS_SMOOTHING))
@@ -304,7 +330,7 @@ def loop_dynamics(
         d_net = jax.tree.map(
             lambda x: case.use_network * x, adaptation(state.net, s, g.eta_w, g.eta_a, g.eta_b)
         )
-        d_force = (model_terms.jacobian @ s) / g.force_gain
+        d_force = matvec(model_terms.jacobian, s) / g.force_gain
     derivative = LoopState(state.qd, qdd, *integrands, d_net, d_delta, d_force)
     return derivative, Signals(tau, s, f_ext, terms.position)
 
@@ -443,15 +469,11 @@ def simulate(
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
-    rhs = lambda u, x: loop_dynamics(arm, case, config, fs0, u, x, model_arm)[0]  # noqa: E731
-    signals = lambda t, x, k: loop_dynamics(  # noqa: E731
-        arm,
-        case,
-        config,
-        fs0,
-        (t, (reference.q[k], reference.qd[k], reference.qdd[k])),
-        x,
-        model_arm,
+    plant = plant_model(arm, config)
+    model = None if model_arm is None else plant_model(model_arm, config)
+    rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)[0]
+    signals = lambda t, x, k: _loop_dynamics(
+        plant, model, case, config, fs0, (t, (reference.q[k], reference.qd[k], reference.qdd[k])), x
     )[1]
 
     r, sub = config.num_records, config.substeps

@@ -1,4 +1,10 @@
-"""The plant of Eq. (1): every term at one state, forward dynamics, RK4."""
+"""The plant of Eq. (1): its terms, the acceleration they give, RK4.
+
+`plant_terms` here is the first implementation: M and M_A assembled from per-link
+and per-cylinder Jacobians, their velocity terms by autodiff of that assembly. It is
+verified against Pinocchio and the energy tests, and kept as the oracle
+(`jaxarm.oracle`) of the recursive plant in `_recursive`, which the package uses.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +23,7 @@ from ._dynamics import (
 )
 from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
 from ._kinematics import end_effector_jacobian, link_frames
+from ._linalg import cholesky_solve
 
 
 class PlantTerms(NamedTuple):
@@ -49,11 +56,16 @@ class PlantTerms(NamedTuple):
 
     def hydrodynamic(self, qdd: jax.Array) -> jax.Array:
         """(6,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
-        return self.buoyancy + self.drag + self.added_mass @ qdd + self.added_mass_velocity
+        return self.buoyancy + self.drag + matvec(self.added_mass, qdd) + self.added_mass_velocity
+
+
+def matvec(matrix: jax.Array, x: jax.Array) -> jax.Array:
+    """matrix @ x as a multiply and a sum, which fuses under vmap (a batched dot does not)."""
+    return jnp.sum(matrix * x[..., None, :], axis=-1)
 
 
 def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
-    """All terms of Eq. (1) at (q, q̇), sharing one kinematic pass.
+    """All terms of Eq. (1) at (q, q̇), sharing one kinematic pass (the oracle).
 
     The Coriolis products come from one linearization of q -> (M, M_A) and one
     reverse pass (see `christoffel_product`).
@@ -110,19 +122,31 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
         )
 
 
-def acceleration(terms: PlantTerms, qd: jax.Array, tau, tau_d, f_ext) -> jax.Array:
-    """q̈ from Eq. (1) given its terms: (M + M_A) q̈ = τ + Jᵀ F - τ_d - C q̇ - G - τ_h(q̈=0)."""
+def acceleration(
+    terms: PlantTerms,
+    tau: jax.Array,
+    tau_d: jax.Array | None = None,
+    f_ext: jax.Array | None = None,
+) -> jax.Array:
+    """q̈ from Eq. (1) given its terms: (M + M_A) q̈ = τ + Jᵀ F - τ_d - C q̇ - G - τ_h(q̈=0).
+
+    Args:
+        terms: `PlantTerms` at (q, q̇).
+        tau: (6,) joint torques, N m.
+        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        f_ext: (3,) external force at the end effector, base frame, N; default zero.
+
+    Returns:
+        (6,) q̈.
+    """
     with jax.named_scope("solve_acceleration"):
-        rhs = (
-            tau
-            + terms.jacobian.T @ f_ext
-            - tau_d
-            - terms.coriolis
-            - terms.gravity
-            - terms.hydrodynamic(jnp.zeros_like(qd))
-        )
-        factor = jax.scipy.linalg.cho_factor(terms.mass + terms.added_mass)
-        return jax.scipy.linalg.cho_solve(factor, rhs)
+        rhs = tau - terms.coriolis - terms.gravity - terms.buoyancy - terms.drag
+        rhs = rhs - terms.added_mass_velocity
+        if tau_d is not None:
+            rhs = rhs - tau_d
+        if f_ext is not None:
+            rhs = rhs + jnp.sum(terms.jacobian * f_ext[:, None], axis=0)
+        return cholesky_solve(terms.mass + terms.added_mass, rhs)
 
 
 def forward_dynamics(
@@ -133,21 +157,8 @@ def forward_dynamics(
     tau_d: jax.Array | None = None,
     f_ext: jax.Array | None = None,
 ) -> jax.Array:
-    """(6,) joint accelerations q̈ of Eq. (1), water included.
-
-    Args:
-        arm: the arm.
-        q, qd: (6,) joint angles (rad) and velocities (rad/s).
-        tau: (6,) joint torques, N m.
-        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
-        f_ext: (3,) external force at the end effector, base frame, N; default zero.
-
-    Returns:
-        (6,) q̈.
-    """
-    tau_d = jnp.zeros_like(tau) if tau_d is None else tau_d
-    f_ext = jnp.zeros(3, tau.dtype) if f_ext is None else f_ext
-    return acceleration(plant_terms(arm, q, qd), qd, tau, tau_d, f_ext)
+    """(6,) q̈ of Eq. (1) from the oracle's terms; see `jaxarm.forward_dynamics`."""
+    return acceleration(plant_terms(arm, q, qd), tau, tau_d, f_ext)
 
 
 # Classical RK4 as a table: stage i evaluates f at x + A[i] h k_{i-1}; x advances by h Σ B[i] k_i.
@@ -159,8 +170,7 @@ def rk4_step(f: Callable, x, h, inputs):
     """One classical Runge-Kutta step of ẋ = f(u, x) for any pytree state x.
 
     The four stages run as a `lax.scan`, so f is traced and compiled once, not four
-    times (for the closed loop, measured back to back: compile 39.8 s -> 27.9 s and
-    run 2.81 s -> 1.89 s than with the stages unrolled; see the README).
+    times (the closed loop compiles faster; see the README).
 
     Args:
         f: (u, x) -> ẋ with the structure of x.

@@ -1,0 +1,476 @@
+"""The plant by recursive spatial algebra, with the water folded into the links.
+
+One kinematic sweep from the base to the tool gives every link's twist, in that
+link's own frame; one sweep back accumulates every wrench into joint torques
+(recursive Newton-Euler), and a composite-rigid-body pass gives the inertia
+matrices. Nothing here is differentiated inside: the terms are first-order
+functions of (q, q̇), so a gradient through a rollout is first order too.
+
+The water, strip by strip, becomes per-link quantities in the link's frame:
+- added mass: the fluid's kinetic energy ½ ρ C_M A |v_n|² per unit length,
+  integrated along each cylinder in closed form, is ½ Vᵀ K V for the link twist V
+  with a constant symmetric 6x6 K (`Inertia`). Added to the rigid spatial inertia
+  it gives M + M_A from one composite pass, and its velocity terms from Kirchhoff's
+  equations f = K a + V x* K V (the "lagrangian" reading, energy-consistent); the
+  "morison" reading replaces V x* K V by Morison's force on the strip's normal
+  convective acceleration ω x v_p.
+- buoyancy: ρ g V upward at each cylinder's centre, a fixed force per link.
+- drag: ½ ρ C_D D |v_n| v_n at each Gauss point p, with v_p = v + ω x p from the
+  link twist, no Jacobians.
+
+C(q, q̇) v is the Christoffel-consistent product (Echeandia and Wensing 2021): per link
+f = I J̇ v + ½ [V x* I W + I (V x W) + W x* I V] with W = J v, so that
+Ṁ - 2C is skew and C(q, q̇) q̇ is the Newton-Euler bias.
+
+`jaxarm.oracle` keeps the earlier, slower implementation (Jacobians and autodiff of
+the assembled matrices), against which the tests check every term here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._arm import NUM_JOINTS, Arm
+from ._dynamics import cylinder_geometry, link_inertia
+from ._plant import PlantTerms, acceleration
+from ._smooth import safe_sqrt
+from ._spatial import (
+    Inertia,
+    Transform,
+    cross,
+    dot,
+    force_cross,
+    matmul,
+    matvec,
+    motion_cross,
+    rigid_inertia,
+    skew,
+)
+
+
+class StripPoints(NamedTuple):
+    """Gauss points of one link's cylinders, in the link's frame (drag).
+
+    Attributes:
+        point: (P, 3) positions, m.
+        axis: (P, 3) unit axis of the cylinder each point lies on.
+        coefficient: (P,) ½ ρ C_D D L w: drag force per (m/s)² at the point, N s²/m².
+    """
+
+    point: jax.Array
+    axis: jax.Array
+    coefficient: jax.Array
+
+
+class LinkCylinders(NamedTuple):
+    """One link's cylinders in the link's frame (Morison's added-mass velocity term).
+
+    Attributes:
+        start: (K, 3) axis start points, m.
+        span: (K, 3) axis end minus start, m.
+        axis: (K, 3) unit axes.
+        added_mass: (K,) ρ C_M A L, kg.
+    """
+
+    start: jax.Array
+    span: jax.Array
+    axis: jax.Array
+    added_mass: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class SpatialArm:
+    """What the recursive plant needs of an `Arm`, per link and in the link's frame.
+
+    It depends on the arm's parameters but not on the state: compute it once per
+    rollout with `spatial_arm` (it is a pytree: vmap and differentiate through it).
+
+    Attributes:
+        cos_alpha, sin_alpha: (6,) of the D-H twist angles α_{i-1}.
+        offset: (6, 3) origin of frame i in frame i-1 (constant in modified D-H), m.
+        rigid: `Inertia` with (6, 3, 3) blocks: the solid links about their origins.
+        added: `Inertia` with (6, 3, 3) blocks: the added mass of their cylinders.
+        mass: (6,) link masses, kg.
+        first_moment: (6, 3) mass times centre of mass, kg m.
+        lift: (6,) buoyancy ρ g V of each link's cylinders, N.
+        lift_moment: (6, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
+        gravity: () m/s².
+        strips: per link, `StripPoints` for drag.
+        cylinders: per link, `LinkCylinders`.
+        added_mass_model: static, as `Arm.added_mass_model`.
+    """
+
+    cos_alpha: jax.Array
+    sin_alpha: jax.Array
+    offset: jax.Array
+    rigid: Inertia
+    added: Inertia
+    mass: jax.Array
+    first_moment: jax.Array
+    lift: jax.Array
+    lift_moment: jax.Array
+    gravity: jax.Array
+    strips: tuple[StripPoints, ...]
+    cylinders: tuple[LinkCylinders, ...]
+    added_mass_model: str = dataclasses.field(metadata=dict(static=True))
+
+
+jax.tree_util.register_dataclass(
+    SpatialArm,
+    data_fields=[f.name for f in dataclasses.fields(SpatialArm)][:-1],
+    meta_fields=["added_mass_model"],
+)
+
+
+def _cylinder_added_inertia(start, span, axis, mu) -> Inertia:
+    """K = μ ∫₀¹ G(ξ)ᵀ P G(ξ) dξ, G(ξ) = [-[p(ξ)]x, 1], p(ξ) = start + ξ span, P = 1 - eeᵀ.
+
+    With G = G0 + ξ G1 (G1 = [-[span]x, 0], and P G1 = G1 since span ∥ e) the integral
+    is G0ᵀPG0 + ½(G0ᵀG1 + G1ᵀG0) + ⅓ G1ᵀG1, in blocks as below. Shapes (K, ...).
+    """
+    eye = jnp.eye(3, dtype=start.dtype)
+    proj = eye - axis[:, :, None] * axis[:, None, :]
+    p0, s = skew(start), skew(span)
+    a = -matmul(matmul(p0, proj), p0) - 0.5 * (matmul(p0, s) + matmul(s, p0)) - matmul(s, s) / 3
+    b = matmul(p0, proj) + 0.5 * s
+    m = mu[:, None, None]
+    return Inertia(m * a, m * b, m * proj)
+
+
+def spatial_arm(arm: Arm) -> SpatialArm:
+    """The per-link, state-independent quantities of `arm` for the recursive plant."""
+    with jax.named_scope("spatial_arm"):
+        dtype = arm.dtype
+        alpha, a, d = arm.dh[:, 0], arm.dh[:, 1], arm.dh[:, 2]
+        ca, sa = jnp.cos(alpha), jnp.sin(alpha)
+        offset = jnp.stack([a, -sa * d, ca * d], axis=-1)
+        inertia = link_inertia(arm)
+        rigid = rigid_inertia(inertia.mass, inertia.com, inertia.inertia)
+
+        geo = cylinder_geometry(arm)
+        span = arm.cylinder_end - arm.cylinder_start
+        mu = arm.fluid_density * arm.added_mass_coefficient * geo.area * geo.length
+        per_cylinder = _cylinder_added_inertia(arm.cylinder_start, span, geo.axis, mu)
+        links = np.asarray(arm.cylinder_link)
+        onehot = jnp.asarray(np.eye(NUM_JOINTS)[links].T, dtype)  # (6, K), static
+        added = Inertia(*(jnp.einsum("lk,kij->lij", onehot, x) for x in per_cylinder))
+
+        lift_k = arm.fluid_density * arm.gravity * geo.volume
+        centre = arm.cylinder_start + 0.5 * span
+        nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
+        xi = jnp.asarray((nodes + 1) / 2, dtype)
+        w = jnp.asarray(weights / 2, dtype)
+        drag_k = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter
+        drag_k = drag_k * geo.length
+        strips, cylinders = [], []
+        for link in range(NUM_JOINTS):
+            ks = np.flatnonzero(links == link)  # static
+            points = arm.cylinder_start[ks, None, :] + xi[None, :, None] * span[ks, None, :]
+            count = len(ks) * arm.quadrature_points
+            strips.append(
+                StripPoints(
+                    point=points.reshape(count, 3),
+                    axis=jnp.repeat(geo.axis[ks], arm.quadrature_points, axis=0),
+                    coefficient=(drag_k[ks, None] * w[None, :]).reshape(count),
+                )
+            )
+            cylinders.append(LinkCylinders(arm.cylinder_start[ks], span[ks], geo.axis[ks], mu[ks]))
+        return SpatialArm(
+            cos_alpha=ca,
+            sin_alpha=sa,
+            offset=offset,
+            rigid=rigid,
+            added=added,
+            mass=inertia.mass,
+            first_moment=inertia.mass[:, None] * inertia.com,
+            lift=onehot @ lift_k,
+            lift_moment=onehot @ (lift_k[:, None] * centre),
+            gravity=arm.gravity,
+            strips=tuple(strips),
+            cylinders=tuple(cylinders),
+            added_mass_model=arm.added_mass_model,
+        )
+
+
+def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
+    """(6, 3, 3) RotX(α_{i-1}) RotZ(θ_i): frame i's axes in frame i-1."""
+    ct, st = jnp.cos(q), jnp.sin(q)
+    ca, sa = sp.cos_alpha, sp.sin_alpha
+    zero = jnp.zeros_like(q)
+    rows = [
+        jnp.stack([ct, -st, zero], axis=-1),
+        jnp.stack([ca * st, ca * ct, -sa], axis=-1),
+        jnp.stack([sa * st, sa * ct, ca], axis=-1),
+    ]
+    return jnp.stack(rows, axis=-2)
+
+
+def _drag_wrench(strips: StripPoints, w, v):
+    """(n, f) of ½ρC_D D|v_n|v_n over a link's Gauss points, about the link origin."""
+    vp = v + cross(w, strips.point)  # (P, 3)
+    vn = vp - dot(vp, strips.axis)[:, None] * strips.axis
+    force = (strips.coefficient * safe_sqrt(dot(vn, vn)))[:, None] * vn
+    return jnp.sum(cross(strips.point, force), axis=0), jnp.sum(force, axis=0)
+
+
+def _morison_wrench(cyl: LinkCylinders, w, v):
+    """(n, f) of Morison's μ P (ω x v_p) over a link's cylinders, about the link origin.
+
+    Along a cylinder v_p(ξ) = v0 + ξ ω x span is affine, so with b0 = ω x v0 and
+    b1 = ω x (ω x span) the force ∫ μ P (b0 + ξ b1) dξ and its moment are closed forms.
+    """
+    v0 = v + cross(w, cyl.start)
+    b0 = cross(w, v0)
+    b1 = cross(w, cross(w, cyl.span))
+
+    def normal(x):
+        return x - dot(x, cyl.axis)[:, None] * cyl.axis
+
+    mu = cyl.added_mass[:, None]
+    force = mu * normal(b0 + b1 / 2)
+    first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
+    moment = cross(cyl.start, force) + cross(cyl.span, first)
+    return jnp.sum(moment, axis=0), jnp.sum(force, axis=0)
+
+
+class _Sweep(NamedTuple):
+    rotation: jax.Array  # (6, 3, 3) joint rotations
+    world_rotation: tuple  # 6 x (3, 3)
+    world_origin: tuple  # 6 x (3,)
+    torques: jax.Array  # (6 channels, 6 joints), see _CHANNELS
+    mass: jax.Array  # (2, 6, 6): rigid, added
+
+
+_CHANNELS = ("coriolis", "coriolis_reference", "added_mass_velocity", "gravity", "buoyancy", "drag")
+_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)))
+_STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
+
+
+def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
+    dtype = q.dtype
+    z = jnp.asarray([0.0, 0.0, 1.0], dtype)
+    rot = _joint_rotations(sp, q)
+    transforms = [Transform(rot[k], sp.offset[k]) for k in range(NUM_JOINTS)]
+
+    with jax.named_scope("forward_sweep"):
+        # Channels: 0 from q̇ (the link twist V), 1 from v (W = J v). The bias
+        # accelerations J̇ q̇ and J̇ v follow a_k = X a_{k-1} + T_k x (z q̇_k).
+        world_r, world_o, wrenches = [], [], []
+        r_prev, o_prev = jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype)
+        tw = tv = bw = bv = jnp.zeros((2, 3), dtype)
+        rates = jnp.stack([qd, v])  # (2, 6)
+        for k, tf in enumerate(transforms):
+            tw, tv = tf.motion_to_child(tw, tv)
+            bw, bv = tf.motion_to_child(bw, bv)
+            tw = tw + rates[:, k, None] * z
+            joint = qd[k] * z
+            dbw, dbv = motion_cross(tw, tv, joint, jnp.zeros_like(joint))
+            bw, bv = bw + dbw, bv + dbv
+            o_prev = o_prev + matvec(r_prev, sp.offset[k])
+            r_prev = matmul(r_prev, rot[k])
+            world_r.append(r_prev)
+            world_o.append(o_prev)
+            wrenches.append(_link_wrenches(sp, k, r_prev[2], (tw, tv), (bw, bv)))
+
+    with jax.named_scope("backward_sweep"):
+        n_acc = f_acc = None
+        torques = [None] * NUM_JOINTS
+        for k in reversed(range(NUM_JOINTS)):
+            n_k, f_k = wrenches[k]
+            if n_acc is not None:
+                n_up, f_up = transforms[k + 1].force_to_parent(n_acc, f_acc)
+                n_k, f_k = n_k + n_up, f_k + f_up
+            n_acc, f_acc = n_k, f_k
+            torques[k] = n_k[:, 2]
+        torques = jnp.stack(torques, axis=-1)
+
+    with jax.named_scope("composite_inertia"):
+        # Composite inertias (rigid, added) of links k..5 about origin k, and the
+        # columns Ic_k z propagated to the parents: row k of M is z·n in frame k.
+        stacked = Inertia(
+            *(jnp.stack([r, a], axis=0) for r, a in zip(sp.rigid, sp.added, strict=True))
+        )
+        onehot = jnp.eye(NUM_JOINTS, dtype=dtype)
+        composite = n_cols = f_cols = None
+        rows = [None] * NUM_JOINTS
+        for k in reversed(range(NUM_JOINTS)):
+            link = Inertia(*(x[:, k] for x in stacked))  # (2, 3, 3) blocks
+            if composite is None:
+                composite = link
+                n_cols = f_cols = jnp.zeros((2, NUM_JOINTS, 3), dtype)
+            else:
+                composite = link + transforms[k + 1].inertia_to_parent(composite)
+                n_cols, f_cols = transforms[k + 1].force_to_parent(n_cols, f_cols)
+            # Ic z = (A[:, 2], Bᵀ z = B[2, :]) goes into column k.
+            n_cols = n_cols + onehot[k][None, :, None] * composite.a[:, None, :, 2]
+            f_cols = f_cols + onehot[k][None, :, None] * composite.b[:, None, 2, :]
+            rows[k] = n_cols[:, :, 2]  # (2, 6): M[k, j] for j >= k
+        upper = jnp.stack(rows, axis=-2)  # (2, 6, 6), upper triangle valid
+        upper_mask = jnp.asarray(_UPPER, dtype)
+        strict = jnp.asarray(_STRICT_UPPER, dtype)
+        mass = upper * upper_mask + jnp.swapaxes(upper * strict, -1, -2)
+    return _Sweep(rot, tuple(world_r), tuple(world_o), torques, mass)
+
+
+def _link_wrenches(sp: SpatialArm, k: int, up, twists, biases):
+    """(n, f), each (6 channels, 3), of link k in its frame; channels as `_CHANNELS`."""
+    (tw, tv), (bw, bv) = twists, biases
+    w, vel, wr, vr = tw[0], tv[0], tw[1], tv[1]
+    rigid = Inertia(*(x[k] for x in sp.rigid))
+    added = Inertia(*(x[k] for x in sp.added))
+    with jax.named_scope("rigid"):
+        hn, hf = rigid.apply(w, vel)  # I V
+        an, af = rigid.apply(bw[0], bv[0])  # I J̇q̇
+        cn, cf = force_cross(w, vel, hn, hf)
+        coriolis = (an + cn, af + cf)
+        # Christoffel-consistent C v: I J̇v + ½ [V x* I W + I (V x W) + W x* I V]
+        rn, rf = rigid.apply(bw[1], bv[1])
+        iwn, iwf = rigid.apply(wr, vr)
+        x1 = force_cross(w, vel, iwn, iwf)
+        x2 = rigid.apply(*motion_cross(w, vel, wr, vr))
+        x3 = force_cross(wr, vr, hn, hf)
+        reference = tuple(
+            r + 0.5 * (a + b + c) for r, a, b, c in zip((rn, rf), x1, x2, x3, strict=True)
+        )
+    with jax.named_scope("water"):
+        an, af = added.apply(bw[0], bv[0])
+        if sp.added_mass_model == "morison":
+            vn, vf = _morison_wrench(sp.cylinders[k], w, vel)
+        else:
+            vn, vf = force_cross(w, vel, *added.apply(w, vel))
+        added_velocity = (an + vn, af + vf)
+        buoyancy = (-cross(sp.lift_moment[k], up), -sp.lift[k] * up)
+        drag = _drag_wrench(sp.strips[k], w, vel)
+    g = sp.gravity
+    gravity = (g * cross(sp.first_moment[k], up), (g * sp.mass[k]) * up)
+    channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
+    return jnp.stack([c[0] for c in channels]), jnp.stack([c[1] for c in channels])
+
+
+def spatial_plant_terms(
+    sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None
+) -> PlantTerms:
+    """`PlantTerms` at (q, q̇) from a precomputed `SpatialArm` (the closed loop's path)."""
+    with jax.named_scope("plant_terms"):
+        v = jnp.zeros_like(qd) if v is None else v
+        sweep = _sweep(sp, q, qd, v)
+        tip = sweep.world_origin[-1]
+        axes = jnp.stack([r[:, 2] for r in sweep.world_rotation])  # (6, 3)
+        origins = jnp.stack(sweep.world_origin)
+        jacobian = cross(axes, tip - origins).T  # column j: z_j x (p - o_j)
+        t = sweep.torques
+        return PlantTerms(
+            mass=sweep.mass[0],
+            added_mass=sweep.mass[1],
+            coriolis=t[0],
+            coriolis_reference=t[1],
+            added_mass_velocity=t[2],
+            gravity=t[3],
+            buoyancy=t[4],
+            drag=t[5],
+            position=tip,
+            jacobian=jacobian,
+        )
+
+
+def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
+    """All terms of Eq. (1) at (q, q̇) by one recursive sweep (see the module docstring).
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles and velocities.
+        v: optional (6,) vector for `coriolis_reference` = C(q, q̇) v (the
+            controller's C θ̇_r).
+
+    Returns:
+        `PlantTerms`.
+    """
+    return spatial_plant_terms(spatial_arm(arm), q, qd, v)
+
+
+def mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) rigid-body mass matrix M(q) of the dry arm (composite rigid bodies)."""
+    zeros = jnp.zeros_like(q)
+    return plant_terms(arm, q, zeros).mass
+
+
+def added_mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) added-mass inertia M_A(q) = Σ ∫ ρ C_M A J(ξ)ᵀ (I - eeᵀ) J(ξ) dℓ."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).added_mass
+
+
+def gravity(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) gravity torque G(q) = dV/dq of the dry arm (buoyancy not included)."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).gravity
+
+
+def coriolis_product(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array) -> jax.Array:
+    """(6,) C(q, q̇) v of the dry rigid body (Christoffel-consistent), without forming C."""
+    return plant_terms(arm, q, qd, v).coriolis_reference
+
+
+def coriolis_matrix(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6, 6) Coriolis and centrifugal matrix C(q, q̇) with Ṁ - 2C skew-symmetric."""
+    eye = jnp.eye(NUM_JOINTS, dtype=q.dtype)
+    return jax.vmap(lambda e: coriolis_product(arm, q, qd, e))(eye).T
+
+
+def buoyancy_torque(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) buoyancy torque: ρ g A per unit length upward along every cylinder."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).buoyancy
+
+
+def drag_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6,) drag torque: ½ ρ C_D D |v_n| v_n per unit length on the normal velocity."""
+    return plant_terms(arm, q, qd).drag
+
+
+def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6,) the added-mass torque at q̈ = 0, by `arm.added_mass_model`:
+
+    "lagrangian" (default): Kirchhoff's V x* K V per link, C_A(q, q̇) q̇ of the fluid's
+    kinetic energy ½ q̇ᵀ M_A q̇; it keeps d/dt(M + M_A) - 2(C + C_A) skew and
+    injects no energy. "morison": Morison's force on the normal acceleration.
+    """
+    return plant_terms(arm, q, qd).added_mass_velocity
+
+
+def hydrodynamic_torque(arm: Arm, q: jax.Array, qd: jax.Array, qdd: jax.Array) -> jax.Array:
+    """(6,) τ_h of Eq. (1): buoyancy + drag + added mass, on the left-hand side.
+
+    Args:
+        arm: the arm.
+        q, qd, qdd: (6,) joint angles, velocities, accelerations.
+
+    Returns:
+        (6,) torque; τ_h(q, q̇, q̈) - τ_h(q, q̇, 0) = M_A(q) q̈.
+    """
+    return plant_terms(arm, q, qd).hydrodynamic(qdd)
+
+
+def forward_dynamics(
+    arm: Arm,
+    q: jax.Array,
+    qd: jax.Array,
+    tau: jax.Array,
+    tau_d: jax.Array | None = None,
+    f_ext: jax.Array | None = None,
+) -> jax.Array:
+    """(6,) joint accelerations q̈ of Eq. (1), water included.
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles (rad) and velocities (rad/s).
+        tau: (6,) joint torques, N m.
+        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        f_ext: (3,) external force at the end effector, base frame, N; default zero.
+
+    Returns:
+        (6,) q̈.
+    """
+    return acceleration(plant_terms(arm, q, qd), tau, tau_d, f_ext)

@@ -1,0 +1,139 @@
+"""Spatial algebra on small arrays, written as broadcast multiplies and sums.
+
+Motion vectors are pairs (ω, v) and force vectors pairs (n, f) of (..., 3) arrays,
+taken about a link's origin in that link's frame (Featherstone's body coordinates).
+A spatial inertia is the three blocks (A, B, D) of the symmetric 6x6 matrix
+[[A, B], [Bᵀ, D]] that maps (ω, v) to (n, f). Leading axes broadcast, so one call
+serves several inertias or wrenches at once.
+
+Every product is written out as elementwise multiplies and adds of slices, neither
+a `dot` nor a reduction over a size-3 axis: under `vmap` these fuse with their
+neighbours into loops over the batch, where batched 3x3 `dot`s become many tiny
+matrix calls and size-3 reductions vectorise poorly on XLA:CPU.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+
+def cross(a: jax.Array, b: jax.Array) -> jax.Array:
+    """a x b over the last axis (size 3); leading axes broadcast."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def dot(a: jax.Array, b: jax.Array) -> jax.Array:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def matvec(m: jax.Array, x: jax.Array) -> jax.Array:
+    """m x for (..., 3, 3) m and (..., 3) x."""
+    return m[..., 0] * x[..., 0, None] + m[..., 1] * x[..., 1, None] + m[..., 2] * x[..., 2, None]
+
+
+def matvec_t(m: jax.Array, x: jax.Array) -> jax.Array:
+    """mᵀ x for (..., 3, 3) m and (..., 3) x."""
+    return (
+        m[..., 0, :] * x[..., 0, None]
+        + m[..., 1, :] * x[..., 1, None]
+        + m[..., 2, :] * x[..., 2, None]
+    )
+
+
+def matmul(a: jax.Array, b: jax.Array) -> jax.Array:
+    """a b for (..., 3, 3) matrices."""
+    return sum(a[..., :, k, None] * b[..., None, k, :] for k in range(3))
+
+
+def skew(p: jax.Array) -> jax.Array:
+    """(..., 3, 3) [p]x, with [p]x y = p x y."""
+    zero = jnp.zeros_like(p[..., 0])
+    p0, p1, p2 = p[..., 0], p[..., 1], p[..., 2]
+    rows = [
+        jnp.stack([zero, -p2, p1], axis=-1),
+        jnp.stack([p2, zero, -p0], axis=-1),
+        jnp.stack([-p1, p0, zero], axis=-1),
+    ]
+    return jnp.stack(rows, axis=-2)
+
+
+class Inertia(NamedTuple):
+    """A symmetric spatial inertia [[A, B], [Bᵀ, D]] about a frame's origin.
+
+    Attributes:
+        a: (..., 3, 3) rotational block (moment per angular velocity).
+        b: (..., 3, 3) coupling block (moment per linear velocity).
+        d: (..., 3, 3) translational block (force per linear velocity).
+    """
+
+    a: jax.Array
+    b: jax.Array
+    d: jax.Array
+
+    def apply(self, w: jax.Array, v: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """(n, f) = I (ω, v)."""
+        return matvec(self.a, w) + matvec(self.b, v), matvec_t(self.b, w) + matvec(self.d, v)
+
+    def __add__(self, other: Inertia) -> Inertia:
+        return Inertia(self.a + other.a, self.b + other.b, self.d + other.d)
+
+
+def rigid_inertia(mass: jax.Array, com: jax.Array, inertia_com: jax.Array) -> Inertia:
+    """Spatial inertia about the origin of a body of `mass` (...), centre of mass
+    `com` (..., 3) and inertia tensor `inertia_com` (..., 3, 3) about the centre."""
+    c = skew(com)
+    m = mass[..., None, None]
+    eye = jnp.eye(3, dtype=com.dtype)
+    return Inertia(inertia_com - m * matmul(c, c), m * c, m * eye)
+
+
+def motion_cross(w, v, w2, v2):
+    """(ω, v) x (ω₂, v₂) = (ω x ω₂, ω x v₂ + v x ω₂)."""
+    return cross(w, w2), cross(w, v2) + cross(v, w2)
+
+
+def force_cross(w, v, n, f):
+    """(ω, v) x* (n, f) = (ω x n + v x f, ω x f)."""
+    return cross(w, n) + cross(v, f), cross(w, f)
+
+
+class Transform(NamedTuple):
+    """Placement of a child frame in its parent: rotation and origin offset.
+
+    Attributes:
+        rotation: (3, 3) the child's axes in the parent frame.
+        offset: (3,) the child's origin in the parent frame.
+    """
+
+    rotation: jax.Array
+    offset: jax.Array
+
+    def motion_to_child(self, w, v):
+        """A motion vector about the parent's origin, in the child's frame and origin."""
+        return matvec_t(self.rotation, w), matvec_t(self.rotation, v + cross(w, self.offset))
+
+    def force_to_parent(self, n, f):
+        """A force vector about the child's origin, in the parent's frame and origin."""
+        f_parent = matvec(self.rotation, f)
+        return matvec(self.rotation, n) + cross(self.offset, f_parent), f_parent
+
+    def inertia_to_parent(self, inertia: Inertia) -> Inertia:
+        """Xᵀ I X: an inertia about the child's origin, about the parent's (CRBA)."""
+        r = self.rotation
+        rt = jnp.swapaxes(r, -1, -2)
+        a = matmul(matmul(r, inertia.a), rt)
+        b = matmul(matmul(r, inertia.b), rt)
+        d = matmul(matmul(r, inertia.d), rt)
+        p = skew(self.offset)
+        pd = matmul(p, d)
+        bt = jnp.swapaxes(b, -1, -2)
+        return Inertia(
+            a=a - matmul(b, p) + matmul(p, bt) - matmul(pd, p),
+            b=b + pd,
+            d=d,
+        )

@@ -1,0 +1,22 @@
+"""The first, slower implementation of the plant, kept as the test oracle.
+
+M and M_A are assembled from per-link and per-cylinder Jacobians, and the velocity
+terms come from the Christoffel symbols of those matrices by automatic
+differentiation (a linearization and a reverse pass per evaluation). It agrees with
+Pinocchio to 1e-15 and conserves energy; the package's own functions
+(`jaxarm.plant_terms`, `jaxarm.mass_matrix`, ...) use the recursive algorithms and
+are tested against these, term by term. Select it in a closed loop with
+`SimConfig(dynamics="autodiff")`.
+"""
+
+from ._dynamics import coriolis_matrix as coriolis_matrix
+from ._dynamics import coriolis_product as coriolis_product
+from ._dynamics import gravity as gravity
+from ._dynamics import mass_matrix as mass_matrix
+from ._hydro import added_mass_matrix as added_mass_matrix
+from ._hydro import added_mass_velocity_torque as added_mass_velocity_torque
+from ._hydro import buoyancy_torque as buoyancy_torque
+from ._hydro import drag_torque as drag_torque
+from ._hydro import hydrodynamic_torque as hydrodynamic_torque
+from ._plant import forward_dynamics as forward_dynamics
+from ._plant import plant_terms as plant_terms
