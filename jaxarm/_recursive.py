@@ -54,12 +54,14 @@ from ._spatial import (
 
 
 class StripPoints(NamedTuple):
-    """Gauss points of one link's cylinders, in the link's frame (drag).
+    """Gauss points of each link's cylinders, in the link's frame (drag).
+
+    Links with fewer points than the most are padded with zero coefficients.
 
     Attributes:
-        point: (P, 3) positions, m.
-        axis: (P, 3) unit axis of the cylinder each point lies on.
-        coefficient: (P,) ½ ρ C_D D L w: drag force per (m/s)² at the point, N s²/m².
+        point: (6, P, 3) positions, m.
+        axis: (6, P, 3) unit axis of the cylinder each point lies on.
+        coefficient: (6, P) ½ ρ C_D D L w: drag force per (m/s)² at the point, N s²/m².
     """
 
     point: jax.Array
@@ -68,13 +70,15 @@ class StripPoints(NamedTuple):
 
 
 class LinkCylinders(NamedTuple):
-    """One link's cylinders in the link's frame (Morison's added-mass velocity term).
+    """Each link's cylinders in the link's frame (Morison's added-mass velocity term).
+
+    Links with fewer cylinders than the most are padded with zero added mass.
 
     Attributes:
-        start: (K, 3) axis start points, m.
-        span: (K, 3) axis end minus start, m.
-        axis: (K, 3) unit axes.
-        added_mass: (K,) ρ C_M A L, kg.
+        start: (6, K, 3) axis start points, m.
+        span: (6, K, 3) axis end minus start, m.
+        axis: (6, K, 3) unit axes.
+        added_mass: (6, K) ρ C_M A L, kg.
     """
 
     start: jax.Array
@@ -100,8 +104,8 @@ class SpatialArm:
         lift: (6,) buoyancy ρ g V of each link's cylinders, N.
         lift_moment: (6, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
-        strips: per link, `StripPoints` for drag.
-        cylinders: per link, `LinkCylinders`.
+        strips: `StripPoints` for drag.
+        cylinders: `LinkCylinders`.
         added_mass_model: static, as `Arm.added_mass_model`.
     """
 
@@ -115,8 +119,8 @@ class SpatialArm:
     lift: jax.Array
     lift_moment: jax.Array
     gravity: jax.Array
-    strips: tuple[StripPoints, ...]
-    cylinders: tuple[LinkCylinders, ...]
+    strips: StripPoints
+    cylinders: LinkCylinders
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
 
 
@@ -167,19 +171,25 @@ def spatial_arm(arm: Arm) -> SpatialArm:
         w = jnp.asarray(weights / 2, dtype)
         drag_k = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter
         drag_k = drag_k * geo.length
-        strips, cylinders = [], []
-        for link in range(NUM_JOINTS):
-            ks = np.flatnonzero(links == link)  # static
-            points = arm.cylinder_start[ks, None, :] + xi[None, :, None] * span[ks, None, :]
-            count = len(ks) * arm.quadrature_points
-            strips.append(
-                StripPoints(
-                    point=points.reshape(count, 3),
-                    axis=jnp.repeat(geo.axis[ks], arm.quadrature_points, axis=0),
-                    coefficient=(drag_k[ks, None] * w[None, :]).reshape(count),
-                )
-            )
-            cylinders.append(LinkCylinders(arm.cylinder_start[ks], span[ks], geo.axis[ks], mu[ks]))
+        # Per link, its cylinders (padded to the most any link has) and their points.
+        slots = _link_slots(links)  # (6, K) cylinder index or -1, static
+        valid = jnp.asarray(slots >= 0, dtype)
+        take = np.maximum(slots, 0)
+        z_axis = jnp.asarray([0.0, 0.0, 1.0], dtype)
+        cyl_axis = jnp.where(valid[..., None] > 0, geo.axis[take], z_axis)
+        cylinders = LinkCylinders(
+            start=valid[..., None] * arm.cylinder_start[take],
+            span=valid[..., None] * span[take],
+            axis=cyl_axis,
+            added_mass=valid * mu[take],
+        )
+        count = slots.shape[1] * arm.quadrature_points
+        points = cylinders.start[:, :, None, :] + xi[:, None] * cylinders.span[:, :, None, :]
+        strips = StripPoints(
+            point=points.reshape(NUM_JOINTS, count, 3),
+            axis=jnp.repeat(cyl_axis, arm.quadrature_points, axis=1),
+            coefficient=((valid * drag_k[take])[..., None] * w).reshape(NUM_JOINTS, count),
+        )
         return SpatialArm(
             cos_alpha=ca,
             sin_alpha=sa,
@@ -191,10 +201,17 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift=onehot @ lift_k,
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
-            strips=tuple(strips),
-            cylinders=tuple(cylinders),
+            strips=strips,
+            cylinders=cylinders,
             added_mass_model=arm.added_mass_model,
         )
+
+
+def _link_slots(links: np.ndarray) -> np.ndarray:
+    """(6, K): the cylinders of each link by index, padded with -1 (static)."""
+    per_link = [np.flatnonzero(links == link) for link in range(NUM_JOINTS)]
+    width = max(len(ks) for ks in per_link)
+    return np.array([np.pad(ks, (0, width - len(ks)), constant_values=-1) for ks in per_link])
 
 
 def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
@@ -211,11 +228,12 @@ def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
 
 
 def _drag_wrench(strips: StripPoints, w, v):
-    """(n, f) of ½ρC_D D|v_n|v_n over a link's Gauss points, about the link origin."""
-    vp = v + cross(w, strips.point)  # (P, 3)
-    vn = vp - dot(vp, strips.axis)[:, None] * strips.axis
-    force = (strips.coefficient * safe_sqrt(dot(vn, vn)))[:, None] * vn
-    return jnp.sum(cross(strips.point, force), axis=0), jnp.sum(force, axis=0)
+    """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n over each link's Gauss points, about
+    the link origin; w, v: (6, 3) link twists."""
+    vp = v[:, None, :] + cross(w[:, None, :], strips.point)  # (6, P, 3)
+    vn = vp - dot(vp, strips.axis)[..., None] * strips.axis
+    force = (strips.coefficient * safe_sqrt(dot(vn, vn)))[..., None] * vn
+    return jnp.sum(cross(strips.point, force), axis=1), jnp.sum(force, axis=1)
 
 
 def _morison_wrench(cyl: LinkCylinders, w, v):
@@ -224,18 +242,19 @@ def _morison_wrench(cyl: LinkCylinders, w, v):
     Along a cylinder v_p(ξ) = v0 + ξ ω x span is affine, so with b0 = ω x v0 and
     b1 = ω x (ω x span) the force ∫ μ P (b0 + ξ b1) dξ and its moment are closed forms.
     """
-    v0 = v + cross(w, cyl.start)
+    w = w[:, None, :]  # (6, 1, 3) against (6, K, 3) cylinders
+    v0 = v[:, None, :] + cross(w, cyl.start)
     b0 = cross(w, v0)
     b1 = cross(w, cross(w, cyl.span))
 
     def normal(x):
-        return x - dot(x, cyl.axis)[:, None] * cyl.axis
+        return x - dot(x, cyl.axis)[..., None] * cyl.axis
 
-    mu = cyl.added_mass[:, None]
+    mu = cyl.added_mass[..., None]
     force = mu * normal(b0 + b1 / 2)
     first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
     moment = cross(cyl.start, force) + cross(cyl.span, first)
-    return jnp.sum(moment, axis=0), jnp.sum(force, axis=0)
+    return jnp.sum(moment, axis=1), jnp.sum(force, axis=1)
 
 
 class _Sweep(NamedTuple):
@@ -260,7 +279,7 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     with jax.named_scope("forward_sweep"):
         # Channels: 0 from q̇ (the link twist V), 1 from v (W = J v). The bias
         # accelerations J̇ q̇ and J̇ v follow a_k = X a_{k-1} + T_k x (z q̇_k).
-        world_r, world_o, wrenches = [], [], []
+        world_r, world_o, twists, biases = [], [], [], []
         r_prev, o_prev = jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype)
         tw = tv = bw = bv = jnp.zeros((2, 3), dtype)
         rates = jnp.stack([qd, v])  # (2, 6)
@@ -275,13 +294,20 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
             r_prev = matmul(r_prev, rot[k])
             world_r.append(r_prev)
             world_o.append(o_prev)
-            wrenches.append(_link_wrenches(sp, k, r_prev[2], (tw, tv), (bw, bv)))
+            twists.append((tw, tv))
+            biases.append((bw, bv))
+
+    with jax.named_scope("link_wrenches"):  # every link at once, (6, ...) arrays
+        up = jnp.stack([r[2] for r in world_r])  # world z in each link frame
+        stacked = [jnp.stack(x, axis=1) for x in zip(*twists, strict=True)]  # (2, 6, 3)
+        stacked += [jnp.stack(x, axis=1) for x in zip(*biases, strict=True)]
+        wrench_n, wrench_f = _link_wrenches(sp, up, *stacked)  # (6 channels, 6 links, 3)
 
     with jax.named_scope("backward_sweep"):
         n_acc = f_acc = None
         torques = [None] * NUM_JOINTS
         for k in reversed(range(NUM_JOINTS)):
-            n_k, f_k = wrenches[k]
+            n_k, f_k = wrench_n[:, k], wrench_f[:, k]
             if n_acc is not None:
                 n_up, f_up = transforms[k + 1].force_to_parent(n_acc, f_acc)
                 n_k, f_k = n_k + n_up, f_k + f_up
@@ -317,12 +343,14 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     return _Sweep(rot, tuple(world_r), tuple(world_o), torques, mass)
 
 
-def _link_wrenches(sp: SpatialArm, k: int, up, twists, biases):
-    """(n, f), each (6 channels, 3), of link k in its frame; channels as `_CHANNELS`."""
-    (tw, tv), (bw, bv) = twists, biases
+def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
+    """(n, f), each (6 channels, 6 links, 3), in the link frames; channels as `_CHANNELS`.
+
+    up: (6, 3) world z in each link's frame; tw, tv, bw, bv: (2, 6, 3) the twists and
+    bias accelerations of the channels q̇ and v.
+    """
     w, vel, wr, vr = tw[0], tv[0], tw[1], tv[1]
-    rigid = Inertia(*(x[k] for x in sp.rigid))
-    added = Inertia(*(x[k] for x in sp.added))
+    rigid, added = sp.rigid, sp.added
     with jax.named_scope("rigid"):
         hn, hf = rigid.apply(w, vel)  # I V
         an, af = rigid.apply(bw[0], bv[0])  # I J̇q̇
@@ -340,14 +368,14 @@ def _link_wrenches(sp: SpatialArm, k: int, up, twists, biases):
     with jax.named_scope("water"):
         an, af = added.apply(bw[0], bv[0])
         if sp.added_mass_model == "morison":
-            vn, vf = _morison_wrench(sp.cylinders[k], w, vel)
+            vn, vf = _morison_wrench(sp.cylinders, w, vel)
         else:
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
-        buoyancy = (-cross(sp.lift_moment[k], up), -sp.lift[k] * up)
-        drag = _drag_wrench(sp.strips[k], w, vel)
+        buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
+        drag = _drag_wrench(sp.strips, w, vel)
     g = sp.gravity
-    gravity = (g * cross(sp.first_moment[k], up), (g * sp.mass[k]) * up)
+    gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
     channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
     return jnp.stack([c[0] for c in channels]), jnp.stack([c[1] for c in channels])
 
