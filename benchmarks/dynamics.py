@@ -1,14 +1,18 @@
-"""Per-state cost of M, C, G, τ_h and forward dynamics, against Pinocchio.
+"""Per-state cost of the plant, recursive against the autodiff oracle, and Pinocchio.
 
-    python benchmarks/dynamics.py [--batch 4096]
+    python benchmarks/dynamics.py [--batches 1,256,1024]
 
-Prints microseconds for one jitted state and per state in a vmapped batch, and
-in the same run Pinocchio's crba + nonLinearEffects from Python on the exported URDF.
+Prints, in one run, microseconds per state of jit(vmap(f)) at each batch size for
+`jaxarm.plant_terms` / `jaxarm.forward_dynamics` (recursive) beside
+`jaxarm.oracle.*` (Jacobians and autodiff), their compile times, Pinocchio's crba +
+nonLinearEffects per call from Python on the exported URDF (dry arm), and what the
+optimised HLO of one closed-loop RK4 step holds (fusions, dots, custom calls).
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 
 import jax
 
@@ -21,35 +25,63 @@ from _common import best_of, machine  # noqa: E402
 import jaxarm as ja  # noqa: E402
 
 
+def hlo_counts(compiled) -> str:
+    text = compiled.as_text()
+    counts = {k: text.count(f" {k}(") for k in ("fusion", "dot", "custom-call", "while")}
+    return ", ".join(f"{v} {k}" for k, v in counts.items())
+
+
+def closed_loop_step(arm, config):
+    """One RK4 step of case 4's closed loop at its initial state, as a function of q."""
+    reference = ja.make_reference(arm, ja.SimConfig(horizon=0.05, path_duration=1000.0))
+    case = ja.paper_case(4)
+    state = ja.initial_state(arm, case, reference)
+    fs0 = jnp.zeros(6)
+    inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
+    rhs = lambda u, x: ja.loop_dynamics(arm, case, config, fs0, u, x)[0]  # noqa: E731
+    return lambda q: ja.rk4_step(rhs, state._replace(q=q), 0.01, (inputs,) * 3).q
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--batch", type=int, default=4096)
+    parser.add_argument("--batches", default="1,256,1024")
     args = parser.parse_args()
+    batches = [int(b) for b in args.batches.split(",")]
     arm = ja.paper_arm()
     rng = np.random.default_rng(0)
-    q1, qd1 = jnp.asarray(rng.normal(size=6)), jnp.asarray(rng.normal(size=6))
-    qb = jnp.asarray(rng.normal(size=(args.batch, 6)))
-    qdb = jnp.asarray(rng.normal(size=(args.batch, 6)))
     tau = jnp.zeros(6)
     functions = {
-        "M (mass_matrix)": lambda q, qd: ja.mass_matrix(arm, q),
-        "C q̇ (coriolis_product)": lambda q, qd: ja.coriolis_product(arm, q, qd, qd),
-        "C (coriolis_matrix)": lambda q, qd: ja.coriolis_matrix(arm, q, qd),
-        "G (gravity)": lambda q, qd: ja.gravity(arm, q),
-        "τ_h (hydrodynamic_torque)": lambda q, qd: ja.hydrodynamic_torque(arm, q, qd, qd),
-        "all terms (plant_terms)": lambda q, qd: ja.plant_terms(arm, q, qd, qd),
-        "forward_dynamics": lambda q, qd: ja.forward_dynamics(arm, q, qd, tau),
+        "all terms (plant_terms)": lambda m: lambda q, qd: m.plant_terms(arm, q, qd, qd),
+        "forward_dynamics": lambda m: lambda q, qd: m.forward_dynamics(arm, q, qd, tau),
+        "M (mass_matrix)": lambda m: lambda q, qd: m.mass_matrix(arm, q),
+        "C q̇ + G (dry bias)": lambda m: lambda q, qd: (
+            m.coriolis_product(arm, q, qd, qd) + m.gravity(arm, q)
+        ),
     }
     print(f"machine: {machine()}")
-    print(
-        "float64; single = one jitted call from Python; "
-        f"batch = jit(vmap) over {args.batch} states\n"
-    )
-    print("| function | single (µs/call) | batched (µs/state) |\n|---|---|---|")
-    for name, fn in functions.items():
-        single = best_of(jax.jit(fn), q1, qd1, number=200) * 1e6
-        batched = best_of(jax.jit(jax.vmap(fn)), qb, qdb, repeat=3) / args.batch * 1e6
-        print(f"| {name} | {single:.1f} | {batched:.2f} |")
+    print("float64; µs per state of jit(vmap(f)) (best of 5), compile in s; "
+          "new = jaxarm (recursive), old = jaxarm.oracle (autodiff)\n")  # fmt: skip
+    header = " | ".join(f"new / old, batch {b}" for b in batches)
+    print(f"| function | {header} | compile new / old |")
+    print("|---|" + "---|" * (len(batches) + 1))
+    for name, make in functions.items():
+        cells, compile_s = [], {}
+        for batch in batches:
+            q = jnp.asarray(rng.normal(size=(batch, 6)))
+            qd = jnp.asarray(rng.normal(size=(batch, 6)))
+            times = {}
+            for label, module in (("new", ja), ("old", ja.oracle)):
+                tic = time.perf_counter()
+                compiled = jax.jit(jax.vmap(make(module))).lower(q, qd).compile()
+                compile_s.setdefault(label, time.perf_counter() - tic)
+                times[label] = best_of(compiled, q, qd) / batch * 1e6
+            cells.append(f"{times['new']:.2f} / {times['old']:.2f}")
+        print(f"| {name} | {' | '.join(cells)} | {compile_s['new']:.1f} / {compile_s['old']:.1f} |")
+    for dynamics in ("recursive", "autodiff"):
+        config = ja.SimConfig(horizon=0.05, path_duration=1000.0, dynamics=dynamics)
+        q0 = jnp.asarray(np.radians([0.0, 33.15, 26.61, 0.0, 30.23, 0.0]))
+        compiled = jax.jit(closed_loop_step(arm, config)).lower(q0).compile()
+        print(f"\none closed-loop RK4 step, {dynamics} plant, optimised HLO: {hlo_counts(compiled)}")
     try:
         import pinocchio as pin
     except ImportError:
@@ -57,18 +89,16 @@ def main() -> None:
         return
     model = pin.buildModelFromXML(ja.to_urdf(arm))
     data = model.createData()
-    qs, qds = np.asarray(qb[:2000]), np.asarray(qdb[:2000])
+    qs, qds = rng.normal(size=(2000, 6)), rng.normal(size=(2000, 6))
 
     def pin_loop():
         for q, qd in zip(qs, qds, strict=True):
             pin.crba(model, data, q)
             pin.nonLinearEffects(model, data, q, qd)
 
-    seconds = min(best_of(lambda: pin_loop() or jnp.zeros(()), repeat=3) for _ in range(1))
-    print(
-        "| Pinocchio crba + nonLinearEffects (dry, from Python) | "
-        f"{seconds / len(qs) * 1e6:.1f} | - |"
-    )
+    seconds = best_of(lambda: pin_loop() or jnp.zeros(()), repeat=3)
+    print(f"\nPinocchio crba + nonLinearEffects (dry), per call from Python: "
+          f"{seconds / len(qs) * 1e6:.1f} µs")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
     python benchmarks/sweep.py [--batches 1,64,256,1024] [--horizon 0.5]
                                [--dtypes float64,float32] [--single 8] [--pinocchio 2]
                                [--config sweeps/robustness.toml]
+                               [--dynamics recursive,autodiff]
 
 The runs are those of a sweep config (default: the robustness sweep, whose
 plant and model arms differ), with the disturbance onset moved to mid-horizon
@@ -15,6 +16,9 @@ each run in a Python loop. "Pinocchio + NumPy" is the same closed loop (law
 crba / nonLinearEffects / joint Jacobians on the URDF of `ja.to_urdf`, the
 strip-theory hydrodynamics and the controller in NumPy; its metrics are
 compared with jaxarm's for the same runs. Compile time dominates short runs.
+`--dynamics` lists the plants to run the vmapped rows with: "recursive" (the
+package's) and "autodiff" (the oracle, `SimConfig(dynamics="autodiff")`), side by
+side in one run; the other rows use the first.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 
 
-def _setup(config_path: str, horizon: float, runs: int, float64: bool):
+def _setup(config_path: str, horizon: float, runs: int, float64: bool, dynamics: str):
     """The sweep config for `runs` runs over `horizon` s, and its `Variants`."""
     import dataclasses
 
@@ -49,7 +53,7 @@ def _setup(config_path: str, horizon: float, runs: int, float64: bool):
         variants=max(1, math.ceil(runs / len(config.controllers))),
         chunk=runs,
         params=params,
-        sim=dataclasses.replace(config.sim, horizon=horizon),
+        sim=dataclasses.replace(config.sim, horizon=horizon, dynamics=dynamics),
     )
     dtype = jnp.float64 if float64 else jnp.float32
     return config, ja.make_variants(config, seed=0, dtype=dtype)
@@ -79,7 +83,9 @@ def worker_vmap(args) -> dict:
 
     from jaxarm._sweep import chunk_call, reference_for
 
-    config, variants = _setup(args.config, args.horizon, args.batch, args.dtype == "float64")
+    config, variants = _setup(
+        args.config, args.horizon, args.batch, args.dtype == "float64", args.dynamics
+    )
     reference = reference_for(config, variants.arm)
     fn, call_args, _ = chunk_call(variants, np.arange(args.batch), reference, args.batch)
     tic = time.perf_counter()
@@ -107,7 +113,7 @@ def worker_single(args) -> dict:
     from jaxarm._sweep import reference_for
 
     n = max(args.single, args.pinocchio if args.dtype == "float64" else 0)
-    config, variants = _setup(args.config, args.horizon, n, args.dtype == "float64")
+    config, variants = _setup(args.config, args.horizon, n, args.dtype == "float64", args.dynamics)
     reference = reference_for(config, variants.arm)
     batch = ja.variant_batch(variants, np.arange(n))
     single = jax.jit(ja.simulate, static_argnums=3)
@@ -400,6 +406,7 @@ def _spawn(kind: str, args, **extra) -> dict:
     command = [sys.executable, os.path.abspath(__file__), "--worker", kind,
                "--config", args.config, "--horizon", str(args.horizon),
                "--single", str(args.single), "--pinocchio", str(args.pinocchio)]  # fmt: skip
+    extra.setdefault("dynamics", args.dynamics.split(",")[0])
     for key, value in extra.items():
         command += [f"--{key}", str(value)]
     proc = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
@@ -426,6 +433,7 @@ def main() -> None:
     parser.add_argument("--single", type=int, default=8, help="runs one at a time")
     parser.add_argument("--pinocchio", type=int, default=2, help="runs of the NumPy loop")
     parser.add_argument("--config", default=os.path.join(ROOT, "sweeps", "robustness.toml"))
+    parser.add_argument("--dynamics", default="recursive,autodiff", help="plants, see above")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--batch", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--dtype", help=argparse.SUPPRESS)
@@ -453,10 +461,11 @@ def main() -> None:
           "| peak RSS MiB |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
     e_t, pin_result = {}, None
     for dtype in dtypes:
-        for batch in batches:
-            r = _spawn("vmap", args, batch=batch, dtype=dtype)
-            e_t[(dtype, batch)] = r["e_t"]
-            print(_row(dtype, f"vmap, batch {batch}", r), flush=True)
+        for dynamics in args.dynamics.split(","):
+            for batch in batches:
+                r = _spawn("vmap", args, batch=batch, dtype=dtype, dynamics=dynamics)
+                e_t.setdefault((dtype, batch), r["e_t"])
+                print(_row(dtype, f"vmap, batch {batch}, {dynamics}", r), flush=True)
         r = _spawn("single", args, dtype=dtype)
         print(_row(dtype, "one at a time: jit(simulate) in a loop", r), flush=True)
         if "pinocchio" in r:

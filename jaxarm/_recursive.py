@@ -53,38 +53,26 @@ from ._spatial import (
 )
 
 
-class StripPoints(NamedTuple):
-    """Gauss points of each link's cylinders, in the link's frame (drag).
-
-    Links with fewer points than the most are padded with zero coefficients.
-
-    Attributes:
-        point: (6, P, 3) positions, m.
-        axis: (6, P, 3) unit axis of the cylinder each point lies on.
-        coefficient: (6, P) ½ ρ C_D D L w: drag force per (m/s)² at the point, N s²/m².
-    """
-
-    point: jax.Array
-    axis: jax.Array
-    coefficient: jax.Array
-
-
 class LinkCylinders(NamedTuple):
-    """Each link's cylinders in the link's frame (Morison's added-mass velocity term).
+    """Each link's cylinders in the link's frame, for drag and Morison's added mass.
 
-    Links with fewer cylinders than the most are padded with zero added mass.
+    Links with fewer cylinders than the most are padded with zero coefficients.
 
     Attributes:
         start: (6, K, 3) axis start points, m.
         span: (6, K, 3) axis end minus start, m.
         axis: (6, K, 3) unit axes.
         added_mass: (6, K) ρ C_M A L, kg.
+        drag: (6, K, P) ½ ρ C_D D L w_i: drag force per (m/s)² at Gauss point i, N s²/m².
+        nodes: (P,) the Gauss points' ξ in [0, 1] along the axis.
     """
 
     start: jax.Array
     span: jax.Array
     axis: jax.Array
     added_mass: jax.Array
+    drag: jax.Array
+    nodes: jax.Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,7 +92,6 @@ class SpatialArm:
         lift: (6,) buoyancy ρ g V of each link's cylinders, N.
         lift_moment: (6, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
-        strips: `StripPoints` for drag.
         cylinders: `LinkCylinders`.
         added_mass_model: static, as `Arm.added_mass_model`.
     """
@@ -119,7 +106,6 @@ class SpatialArm:
     lift: jax.Array
     lift_moment: jax.Array
     gravity: jax.Array
-    strips: StripPoints
     cylinders: LinkCylinders
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
 
@@ -182,13 +168,8 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             span=valid[..., None] * span[take],
             axis=cyl_axis,
             added_mass=valid * mu[take],
-        )
-        count = slots.shape[1] * arm.quadrature_points
-        points = cylinders.start[:, :, None, :] + xi[:, None] * cylinders.span[:, :, None, :]
-        strips = StripPoints(
-            point=points.reshape(NUM_JOINTS, count, 3),
-            axis=jnp.repeat(cyl_axis, arm.quadrature_points, axis=1),
-            coefficient=((valid * drag_k[take])[..., None] * w).reshape(NUM_JOINTS, count),
+            drag=(valid * drag_k[take])[..., None] * w,
+            nodes=xi,
         )
         return SpatialArm(
             cos_alpha=ca,
@@ -201,7 +182,6 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift=onehot @ lift_k,
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
-            strips=strips,
             cylinders=cylinders,
             added_mass_model=arm.added_mass_model,
         )
@@ -227,13 +207,25 @@ def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
     return jnp.stack(rows, axis=-2)
 
 
-def _drag_wrench(strips: StripPoints, w, v):
-    """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n over each link's Gauss points, about
-    the link origin; w, v: (6, 3) link twists."""
-    vp = v[:, None, :] + cross(w[:, None, :], strips.point)  # (6, P, 3)
-    vn = vp - dot(vp, strips.axis)[..., None] * strips.axis
-    force = (strips.coefficient * safe_sqrt(dot(vn, vn)))[..., None] * vn
-    return jnp.sum(cross(strips.point, force), axis=1), jnp.sum(force, axis=1)
+def _drag_wrench(cyl: LinkCylinders, w, v):
+    """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
+    link origin; w, v: (6, 3) link twists.
+
+    Along a cylinder the normal velocity is affine, v_n(ξ) = P(v + ω x start) + ξ ω x span
+    (ω x span is already normal to the axis), and the moment of the point forces is
+    start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
+    """
+    w = w[:, None, :]  # (6, 1, 3) against (6, K, 3) cylinders
+    v0 = v[:, None, :] + cross(w, cyl.start)
+    vn0 = v0 - dot(v0, cyl.axis)[..., None] * cyl.axis
+    slope = cross(w, cyl.span)
+    xi = cyl.nodes[:, None]  # (P, 1)
+    vn = vn0[..., None, :] + xi * slope[..., None, :]  # (6, K, P, 3)
+    force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
+    total = jnp.sum(force, axis=-2)  # (6, K, 3)
+    first = jnp.sum(xi * force, axis=-2)  # Σ ξ_i f_i
+    moment = cross(cyl.start, total) + cross(cyl.span, first)
+    return jnp.sum(moment, axis=1), jnp.sum(total, axis=1)
 
 
 def _morison_wrench(cyl: LinkCylinders, w, v):
@@ -258,9 +250,8 @@ def _morison_wrench(cyl: LinkCylinders, w, v):
 
 
 class _Sweep(NamedTuple):
-    rotation: jax.Array  # (6, 3, 3) joint rotations
-    world_rotation: tuple  # 6 x (3, 3)
-    world_origin: tuple  # 6 x (3,)
+    world_rotation: jax.Array  # (6, 3, 3) link axes in the base frame
+    world_origin: jax.Array  # (6, 3) link origins in the base frame
     torques: jax.Array  # (6 channels, 6 joints), see _CHANNELS
     mass: jax.Array  # (2, 6, 6): rigid, added
 
@@ -271,76 +262,92 @@ _STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
 
 
 def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
+    """The three recursions, each a `lax.scan` over the links (compiled once per link,
+    not six times: the gradient of an unrolled sweep compiled three times slower)."""
     dtype = q.dtype
     z = jnp.asarray([0.0, 0.0, 1.0], dtype)
     rot = _joint_rotations(sp, q)
-    transforms = [Transform(rot[k], sp.offset[k]) for k in range(NUM_JOINTS)]
+    rates = jnp.stack([qd, v], axis=-1)  # (6, 2): channel 0 from q̇, 1 from v
+
+    def outward(carry, link):
+        # Twists V (from q̇) and W = J v (from v), and their bias accelerations J̇ q̇ and
+        # J̇ v, which follow a_k = X a_{k-1} + T_k x (z q̇_k).
+        tw, tv, bw, bv, r_prev, o_prev = carry
+        r_k, offset, rate, qd_k = link
+        tf = Transform(r_k, offset)
+        tw, tv = tf.motion_to_child(tw, tv)
+        bw, bv = tf.motion_to_child(bw, bv)
+        tw = tw + rate[:, None] * z
+        joint = qd_k * z
+        dbw, dbv = motion_cross(tw, tv, joint, jnp.zeros_like(joint))
+        bw, bv = bw + dbw, bv + dbv
+        o_k = o_prev + matvec(r_prev, offset)
+        r_world = matmul(r_prev, r_k)
+        return (tw, tv, bw, bv, r_world, o_k), (tw, tv, bw, bv, r_world, o_k)
 
     with jax.named_scope("forward_sweep"):
-        # Channels: 0 from q̇ (the link twist V), 1 from v (W = J v). The bias
-        # accelerations J̇ q̇ and J̇ v follow a_k = X a_{k-1} + T_k x (z q̇_k).
-        world_r, world_o, twists, biases = [], [], [], []
-        r_prev, o_prev = jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype)
-        tw = tv = bw = bv = jnp.zeros((2, 3), dtype)
-        rates = jnp.stack([qd, v])  # (2, 6)
-        for k, tf in enumerate(transforms):
-            tw, tv = tf.motion_to_child(tw, tv)
-            bw, bv = tf.motion_to_child(bw, bv)
-            tw = tw + rates[:, k, None] * z
-            joint = qd[k] * z
-            dbw, dbv = motion_cross(tw, tv, joint, jnp.zeros_like(joint))
-            bw, bv = bw + dbw, bv + dbv
-            o_prev = o_prev + matvec(r_prev, sp.offset[k])
-            r_prev = matmul(r_prev, rot[k])
-            world_r.append(r_prev)
-            world_o.append(o_prev)
-            twists.append((tw, tv))
-            biases.append((bw, bv))
+        zeros = jnp.zeros((2, 3), dtype)
+        init = (zeros, zeros, zeros, zeros, jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype))
+        _, (tw, tv, bw, bv, world_r, world_o) = jax.lax.scan(
+            outward, init, (rot, sp.offset, rates, qd)
+        )
 
     with jax.named_scope("link_wrenches"):  # every link at once, (6, ...) arrays
-        up = jnp.stack([r[2] for r in world_r])  # world z in each link frame
-        stacked = [jnp.stack(x, axis=1) for x in zip(*twists, strict=True)]  # (2, 6, 3)
-        stacked += [jnp.stack(x, axis=1) for x in zip(*biases, strict=True)]
-        wrench_n, wrench_f = _link_wrenches(sp, up, *stacked)  # (6 channels, 6 links, 3)
+        swap = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731  (6, 2, 3) -> (2, 6, 3)
+        up = world_r[:, 2, :]  # world z in each link frame
+        wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
+
+    # The inward passes carry what links k+1..5 hold, moved into frame k by link k+1's
+    # transform; link 5 has no child (the identity on a zero carry).
+    child_rot = jnp.concatenate([rot[1:], jnp.eye(3, dtype=dtype)[None]])
+    child_offset = jnp.concatenate([sp.offset[1:], jnp.zeros((1, 3), dtype)])
+
+    def inward(carry, link):
+        n_acc, f_acc = carry
+        n_k, f_k, r_child, offset_child = link
+        n_up, f_up = Transform(r_child, offset_child).force_to_parent(n_acc, f_acc)
+        n_k, f_k = n_k + n_up, f_k + f_up
+        return (n_k, f_k), n_k[:, 2]
 
     with jax.named_scope("backward_sweep"):
-        n_acc = f_acc = None
-        torques = [None] * NUM_JOINTS
-        for k in reversed(range(NUM_JOINTS)):
-            n_k, f_k = wrench_n[:, k], wrench_f[:, k]
-            if n_acc is not None:
-                n_up, f_up = transforms[k + 1].force_to_parent(n_acc, f_acc)
-                n_k, f_k = n_k + n_up, f_k + f_up
-            n_acc, f_acc = n_k, f_k
-            torques[k] = n_k[:, 2]
-        torques = jnp.stack(torques, axis=-1)
+        zeros = jnp.zeros(wrench_n.shape[:1] + (3,), dtype)
+        _, torques = jax.lax.scan(
+            inward,
+            (zeros, zeros),
+            (jnp.swapaxes(wrench_n, 0, 1), jnp.swapaxes(wrench_f, 0, 1), child_rot, child_offset),
+            reverse=True,
+        )  # (6 joints, 6 channels)
+
+    def composite_pass(carry, link):
+        # Composite inertias (rigid, added) of links k..5 about origin k, and the
+        # columns Ic_j z of the links below, moved to frame k: row k of M is z·n.
+        composite, n_cols, f_cols = carry
+        inertia, r_child, offset_child, onehot = link
+        tf = Transform(r_child, offset_child)
+        composite = inertia + tf.inertia_to_parent(composite)
+        n_cols, f_cols = tf.force_to_parent(n_cols, f_cols)
+        # Ic z = (A[:, 2], Bᵀ z = B[2, :]) goes into column k.
+        n_cols = n_cols + onehot[None, :, None] * composite.a[:, None, :, 2]
+        f_cols = f_cols + onehot[None, :, None] * composite.b[:, None, 2, :]
+        return (composite, n_cols, f_cols), n_cols[:, :, 2]
 
     with jax.named_scope("composite_inertia"):
-        # Composite inertias (rigid, added) of links k..5 about origin k, and the
-        # columns Ic_k z propagated to the parents: row k of M is z·n in frame k.
-        stacked = Inertia(
-            *(jnp.stack([r, a], axis=0) for r, a in zip(sp.rigid, sp.added, strict=True))
+        per_link = Inertia(  # (6 links, 2, 3, 3): rigid, added
+            *(jnp.stack([r, a], axis=1) for r, a in zip(sp.rigid, sp.added, strict=True))
         )
-        onehot = jnp.eye(NUM_JOINTS, dtype=dtype)
-        composite = n_cols = f_cols = None
-        rows = [None] * NUM_JOINTS
-        for k in reversed(range(NUM_JOINTS)):
-            link = Inertia(*(x[:, k] for x in stacked))  # (2, 3, 3) blocks
-            if composite is None:
-                composite = link
-                n_cols = f_cols = jnp.zeros((2, NUM_JOINTS, 3), dtype)
-            else:
-                composite = link + transforms[k + 1].inertia_to_parent(composite)
-                n_cols, f_cols = transforms[k + 1].force_to_parent(n_cols, f_cols)
-            # Ic z = (A[:, 2], Bᵀ z = B[2, :]) goes into column k.
-            n_cols = n_cols + onehot[k][None, :, None] * composite.a[:, None, :, 2]
-            f_cols = f_cols + onehot[k][None, :, None] * composite.b[:, None, 2, :]
-            rows[k] = n_cols[:, :, 2]  # (2, 6): M[k, j] for j >= k
-        upper = jnp.stack(rows, axis=-2)  # (2, 6, 6), upper triangle valid
+        zero_inertia = Inertia(*(jnp.zeros_like(x[0]) for x in per_link))
+        zero_cols = jnp.zeros((2, NUM_JOINTS, 3), dtype)
+        _, rows = jax.lax.scan(
+            composite_pass,
+            (zero_inertia, zero_cols, zero_cols),
+            (per_link, child_rot, child_offset, jnp.eye(NUM_JOINTS, dtype=dtype)),
+            reverse=True,
+        )  # (6 rows, 2, 6): M[k, j] for j >= k
+        upper = jnp.swapaxes(rows, 0, 1)
         upper_mask = jnp.asarray(_UPPER, dtype)
         strict = jnp.asarray(_STRICT_UPPER, dtype)
         mass = upper * upper_mask + jnp.swapaxes(upper * strict, -1, -2)
-    return _Sweep(rot, tuple(world_r), tuple(world_o), torques, mass)
+    return _Sweep(world_r, world_o, torques.T, mass)
 
 
 def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
@@ -373,7 +380,7 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
         buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
-        drag = _drag_wrench(sp.strips, w, vel)
+        drag = _drag_wrench(sp.cylinders, w, vel)
     g = sp.gravity
     gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
     channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
@@ -388,9 +395,8 @@ def spatial_plant_terms(
         v = jnp.zeros_like(qd) if v is None else v
         sweep = _sweep(sp, q, qd, v)
         tip = sweep.world_origin[-1]
-        axes = jnp.stack([r[:, 2] for r in sweep.world_rotation])  # (6, 3)
-        origins = jnp.stack(sweep.world_origin)
-        jacobian = cross(axes, tip - origins).T  # column j: z_j x (p - o_j)
+        axes = sweep.world_rotation[:, :, 2]  # (6, 3) joint axes in the base frame
+        jacobian = cross(axes, tip - sweep.world_origin).T  # column j: z_j x (p - o_j)
         t = sweep.torques
         return PlantTerms(
             mass=sweep.mass[0],

@@ -128,4 +128,9 @@ def test_lagrangian_added_mass_velocity_is_christoffel_of_m_a(arm):
     kinetic = lambda q_, qd_: 0.5 * qd_ @ ja.added_mass_matrix(arm, q_) @ qd_  # noqa: E731
     dt_dqd = jax.jvp(lambda q_: jax.grad(kinetic, 1)(q_, qd), (q,), (qd,))[1]
     expected = dt_dqd - jax.grad(kinetic, 0)(q, qd)
-    np.testing.assert_allclose(ja.added_mass_velocity_torque(arm, q, qd), expected, rtol=1e-9)
+    # Joint 6 turns the tool about its own axis, which moves no water: its entry is 0
+    # up to rounding (1e-14 against 4e3), where a relative bound alone cannot hold.
+    scale = float(jnp.abs(expected).max())
+    np.testing.assert_allclose(
+        ja.added_mass_velocity_torque(arm, q, qd), expected, rtol=1e-9, atol=1e-12 * scale
+    )
