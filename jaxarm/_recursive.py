@@ -262,8 +262,9 @@ _STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
 
 
 def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
-    """The three recursions, each a `lax.scan` over the links (compiled once per link,
-    not six times: the gradient of an unrolled sweep compiled three times slower)."""
+    """The outward and composite recursions, each a `lax.scan` over the links (compiled
+    once, not six times: the gradient of the unrolled sweep compiled three times slower),
+    and the inward sums of every wrench into every joint, vectorised over all pairs."""
     dtype = q.dtype
     z = jnp.asarray([0.0, 0.0, 1.0], dtype)
     rot = _joint_rotations(sp, q)
@@ -297,57 +298,47 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
         up = world_r[:, 2, :]  # world z in each link frame
         wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
 
-    # The inward passes carry what links k+1..5 hold, moved into frame k by link k+1's
+    axes, origins = world_r[:, :, 2], world_o  # (6, 3): joint axes and origins
+
+    def joint_shares(n, f):
+        """S_iᵀ w_k for wrenches (n, f) (..., 6 links k, 3) about origin k in link k's
+        frame: z_i · N_k + (z_i x (o_k - o_i)) · F_k in the base frame, shape (..., i, k)."""
+        n_world, f_world = matvec(world_r, n), matvec(world_r, f)
+        lever = cross(axes[:, None, :], origins[None, :, :] - origins[:, None, :])  # (i, k, 3)
+        return dot(axes[:, None, :], n_world[..., None, :, :]) + dot(
+            lever, f_world[..., None, :, :]
+        )
+
+    upper_mask = jnp.asarray(_UPPER, dtype)  # [i, k] = 1 where joint i carries link k
+
+    with jax.named_scope("backward_sweep"):  # τ_i = Σ_{k >= i} S_iᵀ w_k, all at once
+        torques = jnp.sum(joint_shares(wrench_n, wrench_f) * upper_mask, axis=-1)
+
+    # The composite pass carries links k+1..5, moved into frame k by link k+1's
     # transform; link 5 has no child (the identity on a zero carry).
     child_rot = jnp.concatenate([rot[1:], jnp.eye(3, dtype=dtype)[None]])
     child_offset = jnp.concatenate([sp.offset[1:], jnp.zeros((1, 3), dtype)])
 
-    def inward(carry, link):
-        n_acc, f_acc = carry
-        n_k, f_k, r_child, offset_child = link
-        n_up, f_up = Transform(r_child, offset_child).force_to_parent(n_acc, f_acc)
-        n_k, f_k = n_k + n_up, f_k + f_up
-        return (n_k, f_k), n_k[:, 2]
-
-    with jax.named_scope("backward_sweep"):
-        zeros = jnp.zeros(wrench_n.shape[:1] + (3,), dtype)
-        _, torques = jax.lax.scan(
-            inward,
-            (zeros, zeros),
-            (jnp.swapaxes(wrench_n, 0, 1), jnp.swapaxes(wrench_f, 0, 1), child_rot, child_offset),
-            reverse=True,
-        )  # (6 joints, 6 channels)
-
-    def composite_pass(carry, link):
-        # Composite inertias (rigid, added) of links k..5 about origin k, and the
-        # columns Ic_j z of the links below, moved to frame k: row k of M is z·n.
-        composite, n_cols, f_cols = carry
-        inertia, r_child, offset_child, onehot = link
-        tf = Transform(r_child, offset_child)
-        composite = inertia + tf.inertia_to_parent(composite)
-        n_cols, f_cols = tf.force_to_parent(n_cols, f_cols)
-        # Ic z = (A[:, 2], Bᵀ z = B[2, :]) goes into column k.
-        n_cols = n_cols + onehot[None, :, None] * composite.a[:, None, :, 2]
-        f_cols = f_cols + onehot[None, :, None] * composite.b[:, None, 2, :]
-        return (composite, n_cols, f_cols), n_cols[:, :, 2]
+    def composite_pass(composite, link):
+        # Composite inertias (rigid, added) of links k..5 about origin k, and their
+        # column Ic_k z = (A[:, 2], Bᵀ z = B[2, :]): the wrench that q̈_k = 1 needs.
+        inertia, r_child, offset_child = link
+        composite = inertia + Transform(r_child, offset_child).inertia_to_parent(composite)
+        return composite, (composite.a[:, :, 2], composite.b[:, 2, :])
 
     with jax.named_scope("composite_inertia"):
         per_link = Inertia(  # (6 links, 2, 3, 3): rigid, added
             *(jnp.stack([r, a], axis=1) for r, a in zip(sp.rigid, sp.added, strict=True))
         )
         zero_inertia = Inertia(*(jnp.zeros_like(x[0]) for x in per_link))
-        zero_cols = jnp.zeros((2, NUM_JOINTS, 3), dtype)
-        _, rows = jax.lax.scan(
-            composite_pass,
-            (zero_inertia, zero_cols, zero_cols),
-            (per_link, child_rot, child_offset, jnp.eye(NUM_JOINTS, dtype=dtype)),
-            reverse=True,
-        )  # (6 rows, 2, 6): M[k, j] for j >= k
-        upper = jnp.swapaxes(rows, 0, 1)
-        upper_mask = jnp.asarray(_UPPER, dtype)
+        _, (col_n, col_f) = jax.lax.scan(
+            composite_pass, zero_inertia, (per_link, child_rot, child_offset), reverse=True
+        )  # (6, 2, 3) in the link frames
+        # M[i, j] = S_iᵀ Ic_j z_j for i <= j, every pair at once.
+        upper = joint_shares(jnp.swapaxes(col_n, 0, 1), jnp.swapaxes(col_f, 0, 1))
         strict = jnp.asarray(_STRICT_UPPER, dtype)
         mass = upper * upper_mask + jnp.swapaxes(upper * strict, -1, -2)
-    return _Sweep(world_r, world_o, torques.T, mass)
+    return _Sweep(world_r, world_o, torques, mass)
 
 
 def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
