@@ -54,8 +54,8 @@ def main() -> None:
         "all terms (plant_terms)": lambda m: lambda q, qd: m.plant_terms(arm, q, qd, qd),
         "forward_dynamics": lambda m: lambda q, qd: m.forward_dynamics(arm, q, qd, tau),
         "M (mass_matrix)": lambda m: lambda q, qd: m.mass_matrix(arm, q),
-        "C q̇ + G (dry bias)": lambda m: lambda q, qd: (
-            m.coriolis_product(arm, q, qd, qd) + m.gravity(arm, q)
+        "C q̇ + G (dry bias)": lambda m: (
+            lambda q, qd: m.coriolis_product(arm, q, qd, qd) + m.gravity(arm, q)
         ),
     }
     print(f"machine: {machine()}")
@@ -81,7 +81,9 @@ def main() -> None:
         config = ja.SimConfig(horizon=0.05, path_duration=1000.0, dynamics=dynamics)
         q0 = jnp.asarray(np.radians([0.0, 33.15, 26.61, 0.0, 30.23, 0.0]))
         compiled = jax.jit(closed_loop_step(arm, config)).lower(q0).compile()
-        print(f"\none closed-loop RK4 step, {dynamics} plant, optimised HLO: {hlo_counts(compiled)}")
+        print(
+            f"\none closed-loop RK4 step, {dynamics} plant, optimised HLO: {hlo_counts(compiled)}"
+        )
     try:
         import pinocchio as pin
     except ImportError:

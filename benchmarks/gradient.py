@@ -1,13 +1,15 @@
 """Gradient of a rollout loss against the forward pass; gradient norm against horizon.
 
     python benchmarks/gradient.py [--horizon 10] [--batches 1,16,64] [--norm-horizons 5,10,20,40]
+                                  [--dynamics recursive,autodiff]
 
 The issue asks for 1000 s rollouts; on a 2-core CPU a 1000 s forward pass of one
 variant takes about a minute, so the default horizon is shorter: pass --horizon 1000
 on a faster machine. Memory is XLA's own account of the compiled gradient
 (arguments, outputs and temporaries, `Compiled.memory_analysis()`); the checkpointed
 scan keeps one loop state per record, so memory grows linearly with the horizon: the
-horizon table gives the slope.
+horizon table gives the slope. `--dynamics` runs the timing rows with each plant, the
+package's recursive one and the autodiff oracle, side by side.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ import jaxarm as ja  # noqa: E402
 from jaxarm import _tune  # noqa: E402
 
 
-def setup(arm, horizon):
-    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
+def setup(arm, horizon, dynamics="recursive"):
+    config = ja.SimConfig(
+        horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics
+    )
     return config, ja.make_reference(arm, config)
 
 
@@ -36,22 +40,24 @@ def main() -> None:
     parser.add_argument("--horizon", type=float, default=10.0)
     parser.add_argument("--batches", default="1,16,64")
     parser.add_argument("--norm-horizons", default="5,10,20,40")
+    parser.add_argument("--dynamics", default="recursive,autodiff")
     args = parser.parse_args()
     arm = ja.paper_arm()
     weights = _tune.LossWeights()
     scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
     names = [n for n in _tune.TUNABLE_GAINS if n != "eps_r"]
     print(f"machine: {machine()}")
-    config, reference = setup(arm, args.horizon)
-    print(f"float64, horizon {args.horizon:g} s, step {config.step} s, case 4 variants, "
+    print(f"float64, horizon {args.horizon:g} s, step 0.01 s, case 4 variants, "
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
-    print("| batch | forward (s) | gradient (s) | gradient / forward | gradient memory (MiB) |")
-    print("|---|---|---|---|---|")
+    print("| plant | batch | forward (s) | gradient (s) | gradient / forward "
+          "| gradient memory (MiB) |\n|---|---|---|---|---|---|")  # fmt: skip
     gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
     raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
-    for b in [int(x) for x in args.batches.split(",")]:
+    rows = [(d, int(b)) for d in args.dynamics.split(",") for b in args.batches.split(",")]
+    for dynamics, b in rows:
+        config, reference = setup(arm, args.horizon, dynamics)
         cases = ja.stack([ja.paper_case(4)] * b)
-        loss = lambda r, cases=cases: _tune.rollout_loss(  # noqa: E731
+        loss = lambda r, cases=cases, reference=reference, config=config: _tune.rollout_loss(  # noqa: E731
             r, arm, cases, reference, config, weights, scale, None, gain_scale
         )[0]
         forward = jax.jit(loss).lower(raw).compile()
@@ -65,7 +71,7 @@ def main() -> None:
         tic = time.perf_counter()
         jax.block_until_ready(grad(raw))
         g_s = time.perf_counter() - tic
-        print(f"| {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} |")
+        print(f"| {dynamics} | {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} |")
     print(
         "\n| horizon (s) | ‖∇ loss‖ (raw gains) | gradient memory, batch 1 (MiB) |\n|---|---|---|"
     )

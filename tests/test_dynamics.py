@@ -39,6 +39,17 @@ def test_mass_matrix_and_bias_match_pinocchio(arm, pin_model):
         assert np.abs(b - b_pin).max() <= 1e-9 * np.abs(b_pin).max()
 
 
+def test_coriolis_matrix_matches_pinocchio(arm, pin_model):
+    # Pinocchio's computeCoriolisMatrix is Christoffel-consistent too: the same C, not
+    # only the same C q̇.
+    model, data = pin_model
+    qs, qds = random_states(20, seed=8)
+    ours = jax.jit(jax.vmap(lambda q, qd: ja.coriolis_matrix(arm, q, qd)))(qs, qds)
+    for q, qd, c in zip(qs, qds, np.asarray(ours), strict=True):
+        c_pin = pin.computeCoriolisMatrix(model, data, q, qd)
+        assert np.abs(c - c_pin).max() <= 1e-9 * np.abs(c_pin).max()
+
+
 def test_kinematics_match_pinocchio(arm, pin_model):
     model, data = pin_model
     qs, _ = random_states(20, seed=1)
