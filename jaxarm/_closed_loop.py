@@ -290,6 +290,12 @@ def plant_model(arm: Arm, config: SimConfig):
     return lambda q, qd, v: spatial_plant_terms(spatial, q, qd, v)
 
 
+def _plant_and_model(arm: Arm, model_arm: Arm | None, config: SimConfig):
+    """The plant's terms function, and the controller's (None: the plant's own terms)."""
+    model = None if model_arm is None else plant_model(model_arm, config)
+    return plant_model(arm, config), model
+
+
 def loop_dynamics(
     arm: Arm, case: Case, config: SimConfig, fs0, inputs, state: LoopState, model_arm=None
 ):
@@ -304,8 +310,7 @@ def loop_dynamics(
         state: `LoopState`.
         model_arm: the arm the controller's model is built on (default: the plant).
     """
-    plant = plant_model(arm, config)
-    model = None if model_arm is None else plant_model(model_arm, config)
+    plant, model = _plant_and_model(arm, model_arm, config)
     return _loop_dynamics(plant, model, case, config, fs0, inputs, state)
 
 
@@ -469,8 +474,7 @@ def simulate(
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
-    plant = plant_model(arm, config)
-    model = None if model_arm is None else plant_model(model_arm, config)
+    plant, model = _plant_and_model(arm, model_arm, config)
     rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)[0]
     signals = lambda t, x, k: _loop_dynamics(
         plant, model, case, config, fs0, (t, (reference.q[k], reference.qd[k], reference.qdd[k])), x

@@ -1,9 +1,9 @@
 """The plant by recursive spatial algebra, with the water folded into the links.
 
 One kinematic sweep from the base to the tool gives every link's twist, in that
-link's own frame; one sweep back accumulates every wrench into joint torques
-(recursive Newton-Euler), and a composite-rigid-body pass gives the inertia
-matrices. Nothing here is differentiated inside: the terms are first-order
+link's own frame; every link's wrench is then summed into the joints that carry it
+(Newton-Euler), and a composite-rigid-body pass gives the inertia matrices.
+Nothing here is differentiated inside: the terms are first-order
 functions of (q, q̇), so a gradient through a rollout is first order too.
 
 The water, strip by strip, becomes per-link quantities in the link's frame:
