@@ -277,8 +277,7 @@ def _control(case: Case, config: SimConfig, terms: PlantTerms, state, s, qd_r, q
         )
         robust = (g.eps_r + state.delta) * saturation(s, g.eta_p, config.smooth)
         f_hat = case.use_network * output(state.net, s)
-        jt_force = jnp.sum(terms.jacobian * state.force[:, None], axis=0)
-        return model - f_hat - g.k_r * s - robust - jt_force
+        return model - f_hat - g.k_r * s - robust - terms.joint_torque(state.force)
 
 
 def plant_model(arm: Arm, config: SimConfig):

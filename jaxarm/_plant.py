@@ -58,6 +58,10 @@ class PlantTerms(NamedTuple):
         """(6,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
         return self.buoyancy + self.drag + matvec(self.added_mass, qdd) + self.added_mass_velocity
 
+    def joint_torque(self, force: jax.Array) -> jax.Array:
+        """(6,) Jᵀ `force`: the joint torques of a (3,) force at the end effector."""
+        return jnp.sum(self.jacobian * force[:, None], axis=0)
+
 
 def matvec(matrix: jax.Array, x: jax.Array) -> jax.Array:
     """matrix @ x as a multiply and a sum, which fuses under vmap (a batched dot does not)."""
@@ -145,7 +149,7 @@ def acceleration(
         if tau_d is not None:
             rhs = rhs - tau_d
         if f_ext is not None:
-            rhs = rhs + jnp.sum(terms.jacobian * f_ext[:, None], axis=0)
+            rhs = rhs + terms.joint_torque(f_ext)
         return cholesky_solve(terms.mass + terms.added_mass, rhs)
 
 

@@ -117,11 +117,6 @@ class Transform(NamedTuple):
         """A motion vector about the parent's origin, in the child's frame and origin."""
         return matvec_t(self.rotation, w), matvec_t(self.rotation, v + cross(w, self.offset))
 
-    def force_to_parent(self, n, f):
-        """A force vector about the child's origin, in the parent's frame and origin."""
-        f_parent = matvec(self.rotation, f)
-        return matvec(self.rotation, n) + cross(self.offset, f_parent), f_parent
-
     def inertia_to_parent(self, inertia: Inertia) -> Inertia:
         """Xᵀ I X: an inertia about the child's origin, about the parent's (CRBA)."""
         r = self.rotation
