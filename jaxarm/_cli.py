@@ -17,9 +17,7 @@ def _reproduce(args) -> int:
     from ._reproduce import load_gains, parse_cases, reproduce
 
     cases = parse_cases(args.cases)
-    config = SimConfig(
-        horizon=args.horizon, step=args.step, record_interval=args.record_interval, progress=True
-    )
+    config = SimConfig(horizon=args.horizon, step=args.step, record_interval=args.record_interval)
     gains = load_gains(args.gains) if args.gains else None
     result = reproduce(cases, args.out, config, gains=gains, figures=not args.no_figures)
     with open(f"{args.out}/table3.md") as f:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -11,6 +11,9 @@ import numpy as np
 
 from ._arm import Arm
 from ._kinematics import geometric_jacobian, inverse_kinematics, jacobian_dot_qdot, pose_matrix
+
+if TYPE_CHECKING:
+    from ._closed_loop import SimConfig
 
 
 @dataclasses.dataclass(frozen=True)
@@ -260,3 +263,92 @@ def initial_configuration(
     guess = _guess(arm, q_guess)
     pose = pose_matrix(jnp.asarray(rotation, arm.dtype), jnp.asarray(position, arm.dtype))
     return inverse_kinematics(arm, pose, guess)
+
+
+def ik_tolerance(dtype) -> float:
+    """The largest IK residual `make_reference` accepts by default: 1e-8 in float64,
+    1e-4 in narrower floats (their rounding alone leaves ~1e-6)."""
+    return 1e-8 if jnp.dtype(dtype).itemsize >= 8 else 1e-4
+
+
+class Reference(NamedTuple):
+    """Desired motion on the half-step grid t = k h/2, k = 0 .. 2N, and the start.
+
+    Attributes:
+        time: (2N+1,) s.
+        position: (2N+1, 3) desired end-effector position, m.
+        q, qd, qdd: (2N+1, 6) desired joint motion.
+        rotation: (3, 3) desired end-effector orientation.
+        initial_position: (3,) initial end-effector position, m.
+        initial_guess: (6,) IK start for the initial configuration.
+    """
+
+    time: jax.Array
+    position: jax.Array
+    q: jax.Array
+    qd: jax.Array
+    qdd: jax.Array
+    rotation: jax.Array
+    initial_position: jax.Array
+    initial_guess: jax.Array
+
+
+def make_reference(
+    arm: Arm,
+    config: SimConfig,
+    path: Path | None = None,
+    *,
+    rotation=PAPER_ORIENTATION,
+    initial_position=PAPER_INITIAL_POSITION,
+    initial_guess_deg=PAPER_INITIAL_GUESS_DEG,
+    max_residual: float | None = None,
+) -> Reference:
+    """Samples the desired motion for `config` (IK along the path, once).
+
+    Args:
+        arm: the arm whose kinematics the controller uses.
+        config: the run's settings.
+        path: the path (default: the paper's ABCDEFGHI).
+        rotation: (3, 3) desired orientation, held along the path.
+        initial_position: (3,) initial end-effector position, m.
+        initial_guess_deg: (6,) IK start for the path's first point, degrees.
+        max_residual: largest IK residual accepted (default: `ik_tolerance`).
+
+    Returns:
+        The `Reference`.
+
+    Raises:
+        ValueError: if the path leaves the workspace (IK residual too large).
+    """
+    path = paper_path(arm.dtype) if path is None else path
+    n = 2 * config.num_records * config.substeps
+    times = np.linspace(0.0, config.horizon, n + 1)
+    guess = np.radians(np.asarray(initial_guess_deg, float))
+    desired = desired_motion(
+        arm,
+        path,
+        times,
+        config.path_duration or config.horizon,
+        rotation=rotation,
+        q_guess=guess,
+        law=config.time_law,
+    )
+    if max_residual is None:
+        max_residual = ik_tolerance(arm.dtype)
+    residual = np.asarray(desired.residual)
+    worst = int(np.argmax(residual))
+    if not residual[worst] <= max_residual:
+        raise ValueError(
+            f"the path leaves the workspace: IK residual {residual[worst]:.3g} at t = "
+            f"{times[worst]:.2f} s, point {np.asarray(desired.position[worst]).round(4)} m"
+        )
+    return Reference(
+        time=jnp.asarray(times, arm.dtype),
+        position=desired.position,
+        q=desired.q,
+        qd=desired.qd,
+        qdd=desired.qdd,
+        rotation=jnp.asarray(rotation, arm.dtype),
+        initial_position=jnp.asarray(initial_position, arm.dtype),
+        initial_guess=jnp.asarray(guess, arm.dtype),
+    )

@@ -1,9 +1,25 @@
-"""A dependency-free progress line on stderr."""
+"""Progress of long runs: a dependency-free progress line, and channels out of jitted code.
+
+A compiled rollout reports its simulated time through `jax.debug.callback`. The
+callback cannot close over the caller's progress bar (that would bake the bar
+into the compiled program, and a new bar would recompile it), so the rollout
+carries a traced token instead: `progress_channel(sink)` registers `sink` under
+a fresh token for the duration of a `with` block, and the callback looks the
+sink up by token (the pattern of diffrax's progress meters).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import sys
 import time
+from collections.abc import Callable, Iterator
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
 
 
 class Progress:
@@ -53,3 +69,49 @@ class Progress:
             self.update(self.done)
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressChannel(NamedTuple):
+    """A traced handle on a progress sink, from `progress_channel`.
+
+    Attributes:
+        token: () int32 key of the sink.
+    """
+
+    token: jax.Array
+
+
+_SINKS: dict[int, Callable[[float], None]] = {}
+_TOKENS = itertools.count()
+
+
+@contextlib.contextmanager
+def progress_channel(sink: Callable[[float], None]) -> Iterator[ProgressChannel]:
+    """Opens a channel to `sink` for the `with` block; pass the channel to `simulate`.
+
+    Args:
+        sink: called with the simulated time, s (e.g. `Progress.update`).
+
+    Yields:
+        `ProgressChannel`. Reports that arrive after the block are dropped, so
+        block on the results inside it.
+    """
+    if not callable(sink):
+        raise ValueError(f"progress must be callable with the simulated time, got {sink!r}")
+    token = next(_TOKENS)
+    _SINKS[token] = sink
+    try:
+        yield ProgressChannel(jnp.asarray(token, jnp.int32))
+    finally:
+        del _SINKS[token]
+
+
+def _deliver(token, t) -> None:
+    sink = _SINKS.get(int(np.asarray(token).flat[0]))
+    if sink is not None:
+        sink(float(np.max(np.asarray(t))))
+
+
+def report_progress(channel: ProgressChannel, t) -> None:
+    """Inside traced code: sends the simulated time `t` to the channel's sink."""
+    jax.debug.callback(_deliver, channel.token, t)

@@ -10,10 +10,10 @@ import time
 import jax
 import numpy as np
 
-from . import _closed_loop
 from ._arm import paper_arm
 from ._cases import CASE_NAMES, PAPER_TABLE3, Case, paper_case, stack
-from ._closed_loop import SimConfig, make_reference, simulate_batch
+from ._closed_loop import SimConfig, simulate_batch
+from ._path import make_reference
 from ._plots import case_figures
 from ._progress import Progress
 
@@ -54,12 +54,12 @@ def run_cases(cases: list[int], config: SimConfig, *, gains=None, show_progress=
         if show_progress
         else None
     )
-    _closed_loop.progress_hook = progress.update if progress else None
     try:
-        out = simulate_batch(arm, batch, reference, config)
+        out = simulate_batch(
+            arm, batch, reference, config, progress=progress.update if progress else None
+        )
         jax.block_until_ready(out)
     finally:
-        _closed_loop.progress_hook = None
         if progress:
             progress.close()
     records = {
@@ -161,7 +161,7 @@ def reproduce(
 
 def load_records(path: str) -> dict:
     """Records saved by `reproduce` (records.npz): case -> Records."""
-    from ._closed_loop import Records
+    from ._metrics import Records
 
     data = np.load(path)
     cases = sorted({int(k.split("_")[0][4:]) for k in data.files})

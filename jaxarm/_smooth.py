@@ -7,6 +7,8 @@ used by `jax.grad` are regularised, as documented per function.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax
 import jax.numpy as jnp
 
@@ -85,3 +87,19 @@ def saturation(s: jax.Array, width: jax.Array, smooth: bool = False) -> jax.Arra
     if smooth:
         return inside
     return jnp.where(jnp.abs(s) < width, inside, jnp.sign(s))
+
+
+class Smoothing(NamedTuple):
+    """Widths of the smoothed laws and metrics of `SimConfig(smooth=True)` (tuning only).
+
+    Attributes:
+        dead_zone: relative width of the sigmoid edge of the dead zone of (31).
+        abs: width of sqrt(s² + w²) - w for |s| in ‖s‖₁, rad/s.
+        sig: width of x (x² + w²)^((α-1)/2) for sig(x)^α in the surfaces, rad and rad/s.
+        torque: width of the smoothed |τ| and max in the peak-torque and TV(τ) metrics, N m.
+    """
+
+    dead_zone: float = 0.1
+    abs: float = 1e-3
+    sig: float = 1e-5
+    torque: float = 1e-2

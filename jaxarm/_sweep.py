@@ -35,7 +35,9 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ._arm import Arm, paper_arm
 from ._cases import CASE_NAMES, Case, Gains, paper_case
-from ._closed_loop import Metrics, Reference, SimConfig, make_reference, simulate, simulate_batch
+from ._closed_loop import SimConfig, simulate, simulate_batch
+from ._metrics import Metrics
+from ._path import Reference, make_reference
 from ._progress import Progress
 from ._sweep_config import (
     PARAMS,

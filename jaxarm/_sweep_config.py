@@ -355,7 +355,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     for key, value in sim.items():
         if key != "time_law" and not _is_number(value):
             raise ValueError(f"sim.{key} must be a number, got {value!r}")
-    sim_config = SimConfig(**{**SIM_DEFAULTS, **sim, "record": False, "progress": False})
+    sim_config = SimConfig(**{**SIM_DEFAULTS, **sim, "record": False})
 
     params = {
         name_: parse_distribution(name_, spec, controllers)

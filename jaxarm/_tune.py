@@ -22,7 +22,8 @@ import optax
 
 from ._arm import Arm
 from ._cases import Case, Gains
-from ._closed_loop import Reference, SimConfig, simulate
+from ._closed_loop import SimConfig, simulate
+from ._path import Reference
 
 TUNABLE_GAINS = (
     "c0", "c1", "c2", "c3", "alpha1", "alpha3", "phi", "k_r",

@@ -13,7 +13,8 @@ import numpy as np
 
 from ._arm import paper_arm
 from ._cases import Gains
-from ._closed_loop import SimConfig, make_reference, simulate_batch
+from ._closed_loop import SimConfig, simulate_batch
+from ._path import make_reference
 from ._tune import TUNABLE_GAINS, LossWeights, TuneHistory, make_optimizer, save_gains, tune
 
 
