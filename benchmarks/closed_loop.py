@@ -45,15 +45,13 @@ def main() -> None:
         for batch in (int(b) for b in args.batches.split(",")):
             cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
             tic = time.perf_counter()
-            lowered = jax.jit(ja.simulate_batch, static_argnums=3).lower(
-                arm, cases, reference, config
-            )
-            compiled = lowered.compile()
+            run = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
+            compiled = run.lower(arm, cases, reference, config, None, None).compile()
             compile_s = time.perf_counter() - tic
             best = float("inf")
             for _ in range(2):
                 tic = time.perf_counter()
-                jax.block_until_ready(compiled(arm, cases, reference))
+                jax.block_until_ready(compiled(arm, cases, reference, None, None))
                 best = min(best, time.perf_counter() - tic)
             rate = batch * steps / best
             print(f"| {dynamics} | {batch} | {compile_s:.1f} | {best:.2f} | {rate:,.0f} | "

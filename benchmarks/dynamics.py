@@ -38,7 +38,7 @@ def closed_loop_step(arm, config):
     state = ja.initial_state(arm, case, reference)
     fs0 = jnp.zeros(6)
     inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
-    rhs = lambda u, x: ja.loop_dynamics(arm, case, config, fs0, u, x)[0]  # noqa: E731
+    rhs = lambda u, x: ja.loop_dynamics(arm, case, config, fs0, u, x)[0]
     return lambda q: ja.rk4_step(rhs, state._replace(q=q), 0.01, (inputs,) * 3).q
 
 

@@ -25,7 +25,6 @@ import jax.numpy as jnp  # noqa: E402
 from _common import machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
-from jaxarm import _tune  # noqa: E402
 
 
 def setup(arm, horizon, dynamics="recursive"):
@@ -33,6 +32,15 @@ def setup(arm, horizon, dynamics="recursive"):
         horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics
     )
     return config, ja.make_reference(arm, config)
+
+
+def case4_loss(arm, batch, reference, config, names, weights, scale):
+    """(loss of raw gains, raw gains at Table 2) for `batch` copies of case 4."""
+    gains = ja.paper_case(4).gains
+    gain_scale = ja.gain_scales(gains, names)
+    problem = ja.TuneProblem(arm, ja.stack([ja.paper_case(4)] * batch), reference, None, gain_scale)
+    loss = lambda r: ja.rollout_loss(r, problem, config, weights, scale)[0]
+    return loss, ja.gains_to_raw(gains, names, gain_scale)
 
 
 def main() -> None:
@@ -43,23 +51,18 @@ def main() -> None:
     parser.add_argument("--dynamics", default="recursive,autodiff")
     args = parser.parse_args()
     arm = ja.paper_arm()
-    weights = _tune.LossWeights()
-    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
-    names = [n for n in _tune.TUNABLE_GAINS if n != "eps_r"]
+    weights = ja.LossWeights()
+    scale = ja.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    names = [n for n in ja.TUNABLE_GAINS if n != "eps_r"]
     print(f"machine: {machine()}")
     print(f"float64, horizon {args.horizon:g} s, step 0.01 s, case 4 variants, "
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
     print("| plant | batch | forward (s) | gradient (s) | gradient / forward "
           "| gradient memory (MiB) |\n|---|---|---|---|---|---|")  # fmt: skip
-    gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
-    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
     rows = [(d, int(b)) for d in args.dynamics.split(",") for b in args.batches.split(",")]
     for dynamics, b in rows:
         config, reference = setup(arm, args.horizon, dynamics)
-        cases = ja.stack([ja.paper_case(4)] * b)
-        loss = lambda r, cases=cases, reference=reference, config=config: _tune.rollout_loss(  # noqa: E731
-            r, arm, cases, reference, config, weights, scale, None, gain_scale
-        )[0]
+        loss, raw = case4_loss(arm, b, reference, config, names, weights, scale)
         forward = jax.jit(loss).lower(raw).compile()
         grad = jax.jit(jax.grad(loss)).lower(raw).compile()
         mib = compiled_mib(grad)
@@ -89,14 +92,7 @@ def compiled_mib(compiled) -> float:
 def gradient_norm(arm, horizon, names, weights, scale):
     """‖∇ loss‖ of one case-4 rollout over `horizon`, and the compiled gradient's memory."""
     config, reference = setup(arm, horizon)
-    cases = ja.stack([ja.paper_case(4)])
-    gain_scale = _tune.gain_scales(ja.paper_case(4).gains, names)
-    raw = _tune.gains_to_raw(ja.paper_case(4).gains, names, gain_scale)
-
-    def loss(r):
-        return _tune.rollout_loss(
-            r, arm, cases, reference, config, weights, scale, None, gain_scale
-        )[0]
+    loss, raw = case4_loss(arm, 1, reference, config, names, weights, scale)
 
     grad = jax.jit(jax.grad(loss)).lower(raw).compile()
     grads = grad(raw)

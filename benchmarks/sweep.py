@@ -81,17 +81,17 @@ def worker_vmap(args) -> dict:
     import numpy as np
     from _common import peak_memory_mib
 
-    from jaxarm._sweep import chunk_call, reference_for
+    import jaxarm as ja
 
     config, variants = _setup(
         args.config, args.horizon, args.batch, args.dtype == "float64", args.dynamics
     )
-    reference = reference_for(config, variants.arm)
-    fn, call_args, _ = chunk_call(variants, np.arange(args.batch), reference, args.batch)
+    reference = ja.make_reference(variants.arm, config.sim)
+    chunk = ja.prepare_chunk(variants, np.arange(args.batch), reference, size=args.batch)
     tic = time.perf_counter()
-    compiled = fn.lower(*call_args).compile()
+    compiled = chunk.fn.lower(*chunk.args).compile()
     compile_s = time.perf_counter() - tic
-    out, run_s = _best(lambda: jax.block_until_ready(compiled(*call_args)))
+    out, run_s = _best(lambda: jax.block_until_ready(compiled(*chunk.args)))
     return dict(
         compile_s=compile_s,
         run_s=run_s,
@@ -110,13 +110,12 @@ def worker_single(args) -> dict:
     from _common import peak_memory_mib
 
     import jaxarm as ja
-    from jaxarm._sweep import reference_for
 
     n = max(args.single, args.pinocchio if args.dtype == "float64" else 0)
     config, variants = _setup(args.config, args.horizon, n, args.dtype == "float64", args.dynamics)
-    reference = reference_for(config, variants.arm)
+    reference = ja.make_reference(variants.arm, config.sim)
     batch = ja.variant_batch(variants, np.arange(n))
-    single = jax.jit(ja.simulate, static_argnums=3)
+    single = ja.simulate_jit
 
     def run(i):
         case = jax.tree.map(lambda x: x[i], batch.cases)
@@ -170,7 +169,7 @@ def _skew(v):
 class PinocchioArm:
     """The plant's terms at (q, q̇): rigid body from Pinocchio, water in NumPy.
 
-    Strip theory as in `jaxarm._hydro`: per cylinder the axis point Jacobian is
+    Strip theory as in `jaxarm.oracle`: per cylinder the axis point Jacobian is
     affine in ξ, J(ξ) = A + ξ B; buoyancy and added mass are integrated exactly,
     drag by Gauss-Legendre; the Lagrangian added-mass term C_A(q, q̇) q̇ =
     Ṁ_A q̇ - ½ ∇(q̇ᵀ M_A q̇) by central differences of M_A.

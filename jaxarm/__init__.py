@@ -1,9 +1,13 @@
 """jaxarm: a differentiable, batched simulator of a 6-DOF underwater manipulator."""
 
+import importlib.metadata
+
+from . import oracle as oracle
 from ._arm import Arm as Arm
 from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
 from ._cases import CASE_NAMES as CASE_NAMES
+from ._cases import GAIN_DOMAINS as GAIN_DOMAINS
 from ._cases import PAPER_TABLE3 as PAPER_TABLE3
 from ._cases import TABLE2 as TABLE2
 from ._cases import Case as Case
@@ -12,7 +16,12 @@ from ._cases import Gains as Gains
 from ._cases import Nominal as Nominal
 from ._cases import make_gains as make_gains
 from ._cases import paper_case as paper_case
+from ._cases import paper_cases as paper_cases
 from ._cases import stack as stack
+from ._cases import unstack as unstack
+from ._chunks import PreparedChunk as PreparedChunk
+from ._chunks import prepare_chunk as prepare_chunk
+from ._chunks import run_chunk as run_chunk
 from ._closed_loop import DYNAMICS as DYNAMICS
 from ._closed_loop import PROGRESS_EVERY as PROGRESS_EVERY
 from ._closed_loop import LoopState as LoopState
@@ -29,6 +38,7 @@ from ._control import Surface as Surface
 from ._control import adaptive_rates as adaptive_rates
 from ._control import control_torque as control_torque
 from ._control import surface as surface
+from ._domain import Domain as Domain
 from ._dynamics import LinkInertia as LinkInertia
 from ._dynamics import christoffel_product as christoffel_product
 from ._dynamics import link_inertia as link_inertia
@@ -43,6 +53,8 @@ from ._kinematics import position_jacobian as position_jacobian
 from ._metrics import METRIC_COLUMNS as METRIC_COLUMNS
 from ._metrics import Metrics as Metrics
 from ._metrics import Records as Records
+from ._params import PARAMS as PARAMS
+from ._params import Param as Param
 from ._path import PAPER_INITIAL_GUESS_DEG as PAPER_INITIAL_GUESS_DEG
 from ._path import PAPER_INITIAL_POSITION as PAPER_INITIAL_POSITION
 from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
@@ -59,6 +71,7 @@ from ._path import paper_path as paper_path
 from ._plant import PlantTerms as PlantTerms
 from ._plant import acceleration as acceleration
 from ._plant import rk4_step as rk4_step
+from ._plots import case_figures as case_figures  # imports matplotlib (Agg)
 from ._progress import Progress as Progress
 from ._progress import ProgressChannel as ProgressChannel
 from ._progress import progress_channel as progress_channel
@@ -76,22 +89,51 @@ from ._recursive import mass_matrix as mass_matrix
 from ._recursive import plant_terms as plant_terms
 from ._recursive import spatial_arm as spatial_arm
 from ._recursive import spatial_plant_terms as spatial_plant_terms
+from ._report import results_table as results_table
+from ._report import summarize as summarize
+from ._reproduce import findings as findings
+from ._reproduce import reproduce as reproduce
+from ._reproduce import run_cases as run_cases
+from ._reproduce import table_rows as table_rows
+from ._reproduce import write_tables as write_tables
 from ._smooth import Smoothing as Smoothing
-from ._urdf import to_urdf as to_urdf
-from ._wavelet import Wavelet as Wavelet
-
-__version__ = "0.1.0"
-from . import oracle as oracle
+from ._store import read_variants_csv as read_variants_csv
 from ._sweep import SweepResult as SweepResult
-from ._sweep import Variants as Variants
-from ._sweep import make_variants as make_variants
-from ._sweep import read_variants_csv as read_variants_csv
-from ._sweep import run_chunk as run_chunk
 from ._sweep import run_sweep as run_sweep
-from ._sweep import summarize as summarize
-from ._sweep import variant_batch as variant_batch
 from ._sweep_config import Distribution as Distribution
 from ._sweep_config import SweepConfig as SweepConfig
 from ._sweep_config import load_sweep_config as load_sweep_config
 from ._sweep_config import parse_sweep_config as parse_sweep_config
 from ._sweep_config import sample_variants as sample_variants
+from ._sweep_config import with_overrides as with_overrides
+from ._tune import TUNABLE_GAINS as TUNABLE_GAINS
+from ._tune import LossScale as LossScale
+from ._tune import LossWeights as LossWeights
+from ._tune import TuneHistory as TuneHistory
+from ._tune import TuneProblem as TuneProblem
+from ._tune import batch_metrics as batch_metrics
+from ._tune import gain_scales as gain_scales
+from ._tune import gains_to_raw as gains_to_raw
+from ._tune import load_gains as load_gains
+from ._tune import make_optimizer as make_optimizer
+from ._tune import raw_to_gains as raw_to_gains
+from ._tune import rollout_loss as rollout_loss
+from ._tune import save_gains as save_gains
+from ._tune import tune as tune
+from ._tune_config import TuneConfig as TuneConfig
+from ._tune_config import load_tune_config as load_tune_config
+from ._tune_config import parse_tune_config as parse_tune_config
+from ._tune_config import tuning_config as tuning_config
+from ._tune_config import tuning_problem as tuning_problem
+from ._tune_report import compare_gains as compare_gains
+from ._tune_report import plot_loss as plot_loss
+from ._tune_report import tune_report as tune_report
+from ._urdf import to_urdf as to_urdf
+from ._variants import VariantBatch as VariantBatch
+from ._variants import Variants as Variants
+from ._variants import make_variants as make_variants
+from ._variants import run_values as run_values
+from ._variants import variant_batch as variant_batch
+from ._wavelet import Wavelet as Wavelet
+
+__version__ = importlib.metadata.version("jaxarm")

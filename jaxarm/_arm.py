@@ -64,22 +64,7 @@ class Arm:
         return make_arm(**{**_fields(self), **changes})
 
 
-_DATA_FIELDS = [
-    "dh",
-    "cylinder_start",
-    "cylinder_end",
-    "cylinder_diameter",
-    "link_density",
-    "fluid_density",
-    "drag_coefficient",
-    "added_mass_coefficient",
-    "gravity",
-]
-jax.tree_util.register_dataclass(
-    Arm,
-    data_fields=_DATA_FIELDS,
-    meta_fields=["cylinder_link", "quadrature_points", "added_mass_model"],
-)
+jax.tree_util.register_dataclass(Arm)  # leaves and static fields from the field metadata
 
 
 def _fields(arm: Arm) -> dict:

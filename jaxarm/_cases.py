@@ -12,6 +12,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._domain import EXPONENT, NON_NEGATIVE, POSITIVE
+
 NUM_WAVELETS = 5  # m in Section 4
 WAVELET_SEED = 0  # seed for a(0) ~ U[0, 1] (the paper draws it, seed not given)
 
@@ -122,6 +124,15 @@ PAPER_TABLE3 = {  # case: (E_x, E_y, E_z, E_t, E_f)
     4: (0.0012, 7.5716e-04, 0.0068, 0.0069, 4.3606),
     5: (0.0012, 7.6055e-04, 0.0068, 0.0069, 9.1740),
 }
+# Where each gain may lie: the one definition for `check_gains`, sweeps and tuning.
+GAIN_DOMAINS = {
+    name: POSITIVE
+    if name in ("c0", "c1", "c2", "phi", "eta_p", "force_gain")
+    else EXPONENT
+    if name in ("alpha1", "alpha3")
+    else NON_NEGATIVE
+    for name in Gains._fields
+}
 CASE_NAMES = {
     1: "NTSMC (13), exact model",
     2: "global PID-SMC + AWNN",
@@ -143,8 +154,8 @@ def make_gains(dtype=None, **values) -> Gains:
     return gains
 
 
-def check_gains(gains: Gains, linear_surface: bool = False) -> None:
-    """Raises ValueError naming any gain that is NaN or out of its range."""
+def check_gains(gains: Gains) -> None:
+    """Raises ValueError naming any gain that is NaN or outside its `GAIN_DOMAINS` entry."""
     for name, value in gains._asdict().items():
         if isinstance(value, jax.core.Tracer):
             continue
@@ -155,14 +166,10 @@ def check_gains(gains: Gains, linear_surface: bool = False) -> None:
             raise ValueError(
                 f"gain force_gain (diagonal of K_F) must have 3 entries, got shape {v.shape}"
             )
-        if name in ("c0", "c1", "c2", "phi", "eta_p", "force_gain") and np.any(v <= 0):
-            raise ValueError(f"gain {name} must be positive, got {v}")
-        if name in ("alpha1", "alpha3") and np.any((v <= 0) | (v > 1)):
-            raise ValueError(
-                f"gain {name} must lie in (0, 1]: 0 < α < 1, or α = 1 for a linear surface; got {v}"
-            )
-        if np.any(v < 0):
-            raise ValueError(f"gain {name} must be non-negative, got {v}")
+        domain = GAIN_DOMAINS[name]
+        if not np.all(domain.contains(v)):
+            hint = ": 0 < α < 1, or α = 1 for a linear surface" if domain == EXPONENT else ""
+            raise ValueError(f"gain {name} must lie in {domain}{hint}; got {v}")
 
 
 def _draw_dilation(seed: int, dtype) -> jax.Array:
@@ -189,10 +196,10 @@ def paper_case(
     Returns:
         The case.
     """
-    if number not in (1, 2, 3, 4, 5):
+    if number not in CASE_NAMES:
         raise ValueError(f"unknown case {number!r}: the paper has cases 1 to 5")
     dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
-    arr = lambda x: jnp.asarray(x, dtype)  # noqa: E731
+    arr = lambda x: jnp.asarray(x, dtype)
     gains = dict(TABLE2)
     use_fs, use_network = 1.0, 1.0
     nominal = Nominal(arr(0.9), arr(0.9), arr(1.0), arr(1.0))
@@ -232,6 +239,30 @@ def paper_case(
     )
 
 
+def paper_cases(numbers, gains: dict | None = None, *, dtype=None) -> list[Case]:
+    """The paper's cases `numbers`, with Table 2 overrides `gains` (e.g. from `jaxarm tune`).
+
+    Tuned gains are gains of law (24): they go to cases 2-5, never to case 1,
+    whose law (13) has other gains (ε_r, no K_r).
+
+    Args:
+        numbers: paper cases, each 1 to 5.
+        gains: Table 2 names -> values (None: Table 2).
+        dtype: float dtype.
+
+    Returns:
+        One `Case` per number, in order.
+    """
+    overrides = dict(gains or {})
+    return [paper_case(c, dtype=dtype, **(overrides if c != 1 else {})) for c in numbers]
+
+
 def stack(trees):
     """Stacks pytrees of equal structure along a new leading batch axis."""
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def unstack(tree) -> list:
+    """The inverse of `stack`: one pytree per entry of the leading axis."""
+    count = jax.tree.leaves(tree)[0].shape[0]
+    return [jax.tree.map(lambda x, i=i: x[i], tree) for i in range(count)]

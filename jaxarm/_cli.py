@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 
 
 def _enable_x64() -> None:
@@ -14,7 +16,8 @@ def _enable_x64() -> None:
 
 def _reproduce(args) -> int:
     from ._closed_loop import SimConfig
-    from ._reproduce import load_gains, parse_cases, reproduce
+    from ._reproduce import parse_cases, reproduce
+    from ._tune import load_gains
 
     cases = parse_cases(args.cases)
     config = SimConfig(horizon=args.horizon, step=args.step, record_interval=args.record_interval)
@@ -43,15 +46,61 @@ def _export_urdf(args) -> int:
 
 
 def _sweep(args) -> int:
-    from ._sweep import main as sweep_main
+    """`jaxarm sweep CONFIG [--variants N] [--seed S] [--out DIR] [--chunk K] [--gains G]`."""
+    from ._sweep import run_sweep
+    from ._sweep_config import load_sweep_config, with_overrides
+    from ._tune import load_gains
 
-    return sweep_main(args)
+    config = with_overrides(
+        load_sweep_config(args.config), variants=args.variants, chunk=args.chunk
+    )
+    gains = load_gains(args.gains) if args.gains else None
+    start = time.perf_counter()
+    result = run_sweep(config, args.out, seed=args.seed, gains=gains)
+    with open(os.path.join(args.out, "summary.md")) as f:
+        print(f.read())
+    print(
+        f"{result.computed} runs computed in {time.perf_counter() - start:.0f} s, "
+        f"{config.runs - result.computed} read back; {len(result.paths)} files in {args.out}/"
+    )
+    return 0
 
 
 def _tune(args) -> int:
-    from ._tune_cli import main as tune_main
+    """`jaxarm tune CONFIG [--iterations K] [--seed S] [--out DIR]`."""
+    import jax
 
-    return tune_main(args)
+    from ._store import write_text
+    from ._tune import make_optimizer, save_gains, tune
+    from ._tune_config import load_tune_config, tuning_config, tuning_problem
+    from ._tune_report import compare_gains, plot_loss, tune_report
+    from ._validate import positive_int
+
+    tc = load_tune_config(args.config)
+    if args.iterations is not None:
+        tc = tc._replace(iterations=positive_int("--iterations", args.iterations))
+    os.makedirs(args.out, exist_ok=True)
+    config = tuning_config(tc.horizon)
+    train = tuning_problem(tc, tc.train_variants, args.seed, config)
+    held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)
+    optimizer = make_optimizer(tc.learning_rate, tc.iterations, tc.schedule, tc.clip_norm)
+    tic = time.perf_counter()
+    tuned, history = tune(
+        train, held, config, tc.gains, iterations=tc.iterations, optimizer=optimizer,
+        weights=tc.weights, log=lambda line: print(line, flush=True),
+    )  # fmt: skip
+    seconds = time.perf_counter() - tic
+    start = jax.tree.map(lambda x: x[0], train.cases.gains)
+    save_gains(os.path.join(args.out, "gains.json"), tuned, tc.controller, tc.gains)
+    plot_loss(history, os.path.join(args.out, "loss.png"))
+    print(
+        f"held-out comparison: {tc.heldout_variants} variants, {tc.heldout_horizon:g} s", flush=True
+    )
+    rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon)
+    text = tune_report(rows, tc, tuned, start, seconds)
+    write_text(os.path.join(args.out, "report.md"), text)
+    print(text)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -59,9 +59,7 @@ class Path:
         return self.origin[index] + f * self.radial[index] + g * self.lateral[index]
 
 
-jax.tree_util.register_dataclass(
-    Path, data_fields=["origin", "radial", "lateral", "sweep"], meta_fields=["is_arc"]
-)
+jax.tree_util.register_dataclass(Path)  # static: the fields marked so
 
 
 def make_path(segments, dtype=None) -> Path:
@@ -111,7 +109,7 @@ def make_path(segments, dtype=None) -> Path:
         ends.append(end)
         arcs.append(kind == "arc")
     dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
-    stack = lambda i: jnp.asarray(np.stack([r[i] for r in rows]), dtype)  # noqa: E731
+    stack = lambda i: jnp.asarray(np.stack([r[i] for r in rows]), dtype)
     return Path(stack(0), stack(1), stack(2), jnp.asarray([r[3] for r in rows], dtype), tuple(arcs))
 
 

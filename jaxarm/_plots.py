@@ -1,4 +1,7 @@
-"""Figures in the manner of the paper's Figs. 7-28 (matplotlib, Agg backend)."""
+"""Figures: the paper's Figs. 7-28 for one run, and CDFs and sensitivities of a sweep.
+
+matplotlib with the Agg backend; imported only when a figure is drawn.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +12,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from ._metrics import UNITS  # noqa: E402
+from ._params import PARAMS  # noqa: E402
 
 AXES = ("X", "Y", "Z")
 
@@ -106,3 +112,64 @@ def case_figures(records_by_case: dict, names: dict, out_dir: str) -> list[str]:
             )
         )
     return paths
+
+
+# -- sweeps ------------------------------------------------------------------------------
+
+
+def _positive_spread(x: np.ndarray) -> bool:
+    return len(x) > 1 and np.all(x > 0) and x.max() > 20 * x.min()
+
+
+def plot_cdfs(table: dict, controllers, out_dir: str) -> list[str]:
+    """cdf_E_t.png and cdf_E_f.png: per controller, the CDF over the runs that did not diverge."""
+    paths = []
+    for column in ("E_t", "E_f"):
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        values = []
+        for c in controllers:
+            mine = (table["controller"] == c) & ~table["diverged"]
+            x = np.sort(np.asarray(table[column], float)[mine])
+            lost = int(((table["controller"] == c) & table["diverged"]).sum())
+            if len(x):
+                fraction = np.arange(len(x) + 1) / len(x)
+                ax.step(np.concatenate([x[:1], x]), fraction, where="post",
+                        label=f"case {c} ({lost} diverged)")  # fmt: skip
+                values.append(x)
+        if values and _positive_spread(np.concatenate(values)):
+            ax.set_xscale("log")
+        unit = UNITS[column]
+        ax.set_xlabel(f"{column} ({unit})")
+        ax.set_ylabel("fraction of variants")
+        ax.set_title(f"CDF of {column} (diverged runs left out)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+        paths.append(_save(fig, os.path.join(out_dir, f"cdf_{column}.png")))
+    return paths
+
+
+def plot_sensitivity(table: dict, params, controllers, out_dir: str) -> list[str]:
+    """sensitivity.png: E_t against each parameter that varies, one colour per controller."""
+    varied = [p for p in params if len(np.unique(table[p])) > 1]
+    if not varied:
+        return []
+    cols = min(3, len(varied))
+    rows = -(-len(varied) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    ok = ~np.asarray(table["diverged"], bool)
+    e_t = np.asarray(table["E_t"], float)
+    for ax, name in zip(axes.flat, varied, strict=False):
+        for c in controllers:
+            mine = ok & (table["controller"] == c)
+            ax.scatter(table[name][mine], e_t[mine], s=6, alpha=0.6, label=f"case {c}")
+        unit = PARAMS[name].unit
+        ax.set_xlabel(f"{name} ({unit})" if unit else name)
+        ax.set_ylabel("E_t (m)")
+        if _positive_spread(e_t[ok]):
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(varied) :]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=7, markerscale=2)
+    fig.suptitle(f"E_t against each parameter ({int((~ok).sum())} diverged runs left out)")
+    return [_save(fig, os.path.join(out_dir, "sensitivity.png"))]

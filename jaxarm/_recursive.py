@@ -110,11 +110,7 @@ class SpatialArm:
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
 
 
-jax.tree_util.register_dataclass(
-    SpatialArm,
-    data_fields=[f.name for f in dataclasses.fields(SpatialArm)][:-1],
-    meta_fields=["added_mass_model"],
-)
+jax.tree_util.register_dataclass(SpatialArm)  # static: the fields marked so
 
 
 def _cylinder_added_inertia(start, span, axis, mu) -> Inertia:
@@ -263,7 +259,7 @@ _STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
 
 def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     """The outward and composite recursions, each a `lax.scan` over the links (compiled
-    once, not six times: the gradient of the unrolled sweep compiled three times slower),
+    once, not six times: unrolled, the gradient of the sweep compiled much slower),
     and the inward sums of every wrench into every joint, vectorised over all pairs."""
     dtype = q.dtype
     z = jnp.asarray([0.0, 0.0, 1.0], dtype)
@@ -294,7 +290,7 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
         )
 
     with jax.named_scope("link_wrenches"):  # every link at once, (6, ...) arrays
-        swap = lambda x: jnp.swapaxes(x, 0, 1)  # noqa: E731  (6, 2, 3) -> (2, 6, 3)
+        swap = lambda x: jnp.swapaxes(x, 0, 1)  # (6, 2, 3) -> (2, 6, 3)
         up = world_r[:, 2, :]  # world z in each link frame
         wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 import time
 
@@ -11,11 +9,13 @@ import jax
 import numpy as np
 
 from ._arm import paper_arm
-from ._cases import CASE_NAMES, PAPER_TABLE3, Case, paper_case, stack
+from ._cases import CASE_NAMES, PAPER_TABLE3, Case, paper_cases, stack
 from ._closed_loop import SimConfig, simulate_batch
 from ._path import make_reference
 from ._plots import case_figures
 from ._progress import Progress
+from ._report import markdown_table
+from ._store import write_csv, write_text
 
 COLUMNS = ("E_x", "E_y", "E_z", "E_t", "E_f")
 
@@ -34,21 +34,11 @@ def parse_cases(text: str) -> list[int]:
     return cases
 
 
-def load_gains(path: str) -> dict:
-    """Gains written by `jaxarm tune` (`gains.json`): a dict of Table 2 names."""
-    with open(path) as f:
-        data = json.load(f)
-    return data.get("gains", data)
-
-
 def run_cases(cases: list[int], config: SimConfig, *, gains=None, show_progress=True, dtype=None):
     """Runs the cases as one vmapped batch; returns (records by case, metrics by case)."""
     arm = paper_arm(dtype=dtype)
     reference = make_reference(arm, config)
-    overrides = gains or {}
-    batch: Case = stack(
-        [paper_case(c, dtype=dtype, **(overrides if c != 1 else {})) for c in cases]
-    )
+    batch: Case = stack(paper_cases(cases, gains, dtype=dtype))
     progress = (
         Progress(config.horizon, f"cases {','.join(map(str, cases))}", "s")
         if show_progress
@@ -82,34 +72,35 @@ def table_rows(metrics: dict) -> list[dict]:
 
 
 def write_tables(rows: list[dict], out_dir: str, config: SimConfig) -> tuple[str, str]:
-    csv_path = os.path.join(out_dir, "table3.csv")
-    with open(csv_path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(("case",) + COLUMNS)
-        for r in rows:
-            writer.writerow([r["case"]] + [f"{r[c]:.6g}" for c in COLUMNS])
-    md_path = os.path.join(out_dir, "table3.md")
-    lines = [
-        f"Table 3, jaxarm (RK4 step {config.step} s, sampled every {config.record_interval} s, "
-        f"{config.horizon:g} s) beside the paper; ratio = ours / paper.",
-        "",
-        "| case | " + " | ".join(f"{c} ours | {c} paper | ratio" for c in COLUMNS) + " |",
-        "|---|" + "---|---|---|" * len(COLUMNS),
-    ]
+    """table3.csv and table3.md: our E_x .. E_f per case, the .md beside the paper's."""
+    csv_path = write_csv(
+        os.path.join(out_dir, "table3.csv"),
+        ("case",) + COLUMNS,
+        ([r["case"]] + [f"{r[c]:.6g}" for c in COLUMNS] for r in rows),
+    )
+    table = []
     for r in rows:
         paper = PAPER_TABLE3.get(r["case"])
-        cells = []
+        cells = [f"{r['case']}" + (" (diverged)" if r["diverged"] else "")]
         for i, c in enumerate(COLUMNS):
             ours = r[c]
             if paper is None:
                 cells += [f"{ours:.4g}", "-", "-"]
             else:
                 cells += [f"{ours:.4g}", f"{paper[i]:.4g}", f"{ours / paper[i]:.2f}"]
-        flag = " (diverged)" if r["diverged"] else ""
-        lines.append(f"| {r['case']}{flag} | " + " | ".join(cells) + " |")
-    lines += ["", "Units: E_x, E_y, E_z, E_t in m; E_f in N. Case 1 is not in the paper's Table 3."]
-    with open(md_path, "w") as f:
-        f.write("\n".join(lines) + "\n")
+        table.append(cells)
+    lines = [
+        f"Table 3, jaxarm (RK4 step {config.step} s, sampled every {config.record_interval} s, "
+        f"{config.horizon:g} s) beside the paper; ratio = ours / paper.",
+        "",
+        *markdown_table(
+            ("case", *(h for c in COLUMNS for h in (f"{c} ours", f"{c} paper", "ratio"))),
+            table,
+        ),
+        "",
+        "Units: E_x, E_y, E_z, E_t in m; E_f in N. Case 1 is not in the paper's Table 3.",
+    ]
+    md_path = write_text(os.path.join(out_dir, "table3.md"), "\n".join(lines) + "\n")
     return csv_path, md_path
 
 
@@ -149,8 +140,7 @@ def reproduce(
     rows = table_rows(metrics)
     csv_path, md_path = write_tables(rows, out_dir, config)
     notes = findings(rows, records)
-    with open(os.path.join(out_dir, "findings.md"), "w") as f:
-        f.write("\n".join(f"- {n}" for n in notes) + "\n")
+    write_text(os.path.join(out_dir, "findings.md"), "\n".join(f"- {n}" for n in notes) + "\n")
     npz = os.path.join(out_dir, "records.npz")
     np.savez_compressed(
         npz, **{f"case{c}_{k}": v for c, rec in records.items() for k, v in rec._asdict().items()}

@@ -30,93 +30,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ._cases import CASE_NAMES, Gains
+from ._cases import CASE_NAMES
 from ._closed_loop import SimConfig
-
-
-class Domain(NamedTuple):
-    """The values a parameter can physically take: an interval, open or closed at each end."""
-
-    low: float = -math.inf
-    high: float = math.inf
-    low_closed: bool = False
-    high_closed: bool = False
-
-    def contains(self, x) -> np.ndarray:
-        x = np.asarray(x, float)
-        above = x >= self.low if self.low_closed else x > self.low
-        below = x <= self.high if self.high_closed else x < self.high
-        return np.isfinite(x) & above & below
-
-    def __str__(self) -> str:
-        lo = "[" if self.low_closed else "("
-        hi = "]" if self.high_closed else ")"
-        return f"{lo}{self.low:g}, {self.high:g}{hi}"
-
-
-REAL = Domain()
-POSITIVE = Domain(0.0)
-NON_NEGATIVE = Domain(0.0, low_closed=True)
-EXPONENT = Domain(0.0, 1.0, high_closed=True)
-
-
-class Param(NamedTuple):
-    """A quantity a sweep can vary.
-
-    Attributes:
-        side: "case" (the controller's model, the disturbances, the start, the
-            gains) or "plant" (the water and the arm the controller does not know).
-        domain: values it can take.
-        unit: for tables and plots.
-        doc: what a value means.
-    """
-
-    side: str
-    domain: Domain
-    unit: str
-    doc: str
-
-
-_POSITIVE_GAINS = ("c0", "c1", "c2", "phi", "eta_p")
-_EXPONENT_GAINS = ("alpha1", "alpha3")
-
-
-def _gain_params() -> dict[str, Param]:
-    out = {}
-    for name in Gains._fields:
-        if name == "force_gain":
-            continue
-        domain = (
-            POSITIVE
-            if name in _POSITIVE_GAINS
-            else EXPONENT
-            if name in _EXPONENT_GAINS
-            else NON_NEGATIVE
-        )
-        out[name] = Param("case", domain, "", f"Table 2 gain {name} (absolute value)")
-    out["force_gain_scale"] = Param("case", POSITIVE, "", "K_F = scale x the case's K_F")
-    return out
-
-
-PARAMS: dict[str, Param] = {
-    "nominal_mass": Param("case", NON_NEGATIVE, "", "controller's M-hat = value x M"),
-    "nominal_coriolis": Param("case", NON_NEGATIVE, "", "controller's C-hat = value x C"),
-    "nominal_gravity": Param("case", NON_NEGATIVE, "", "controller's G-hat = value x G"),
-    "nominal_hydro": Param("case", NON_NEGATIVE, "", "controller's tau_h-hat = value x tau_h"),
-    "torque_scale": Param("case", NON_NEGATIVE, "", "tau_d = value x the case's tau_d"),
-    "onset": Param("case", NON_NEGATIVE, "s", "switch-on time of tau_d and F_ext"),
-    "force_scale": Param("case", NON_NEGATIVE, "", "F_ext (constant and amplitude) x value"),
-    "force_frequency": Param("case", NON_NEGATIVE, "rad/s", "frequency of F_ext"),
-    "force_phase": Param("case", REAL, "rad", "added to the phase of every F_ext component"),
-    "initial_offset_x": Param("case", REAL, "m", "initial end-effector offset along x"),
-    "initial_offset_y": Param("case", REAL, "m", "initial end-effector offset along y"),
-    "initial_offset_z": Param("case", REAL, "m", "initial end-effector offset along z"),
-    **_gain_params(),
-    "fluid_density": Param("plant", POSITIVE, "kg/m^3", "the water's density (plant only)"),
-    "drag_coefficient": Param("plant", NON_NEGATIVE, "", "Morison C_D (plant only)"),
-    "added_mass_coefficient": Param("plant", NON_NEGATIVE, "", "Morison C_M (plant only)"),
-    "link_diameter": Param("plant", POSITIVE, "m", "diameter of every cylinder (plant only)"),
-}
+from ._params import PARAMS
+from ._validate import controllers as _controllers
+from ._validate import is_number as _is_number
+from ._validate import number as _number
+from ._validate import positive_int as _positive_int
+from ._validate import unknown as _unknown
 
 # dist -> (required keys, optional keys); "controllers" is allowed for every dist.
 DISTRIBUTIONS = {
@@ -199,39 +120,6 @@ class SweepConfig(NamedTuple):
     def plant_varies(self) -> bool:
         """Whether any plant-side parameter is given (then plant and model arms differ)."""
         return any(PARAMS[name].side == "plant" for name in self.params)
-
-
-def _is_number(x) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
-
-
-def _number(where: str, x) -> float:
-    if not _is_number(x) or not math.isfinite(x):
-        raise ValueError(f"{where} must be a finite number, got {x!r}")
-    return float(x)
-
-
-def _positive_int(where: str, x) -> int:
-    if not isinstance(x, int) or isinstance(x, bool) or x < 1:
-        raise ValueError(f"{where} must be a positive integer, got {x!r}")
-    return x
-
-
-def _unknown(where: str, given, known) -> None:
-    bad = [k for k in given if k not in known]
-    if bad:
-        raise ValueError(f"unknown key {where}{bad[0]!r} (known: {', '.join(known)})")
-
-
-def _controllers(where: str, x) -> tuple[int, ...]:
-    if not isinstance(x, list) or not x:
-        raise ValueError(f"{where} must be a non-empty list of paper cases 1-5, got {x!r}")
-    for c in x:
-        if not isinstance(c, int) or isinstance(c, bool) or c not in CASE_NAMES:
-            raise ValueError(f"{where}: unknown controller {c!r}, the paper has cases 1 to 5")
-    if len(set(x)) != len(x):
-        raise ValueError(f"{where} repeats a controller: {x}")
-    return tuple(x)
 
 
 def parse_distribution(

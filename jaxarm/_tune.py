@@ -11,7 +11,6 @@ agrees with central differences.
 from __future__ import annotations
 
 import json
-import os
 import time
 from typing import NamedTuple
 
@@ -21,15 +20,17 @@ import numpy as np
 import optax
 
 from ._arm import Arm
-from ._cases import Case, Gains
-from ._closed_loop import SimConfig, simulate
+from ._cases import GAIN_DOMAINS, Case, Gains
+from ._closed_loop import SimConfig, vmap_simulate
+from ._domain import EXPONENT
 from ._path import Reference
+from ._store import write_text
 
 TUNABLE_GAINS = (
     "c0", "c1", "c2", "c3", "alpha1", "alpha3", "phi", "k_r",
     "eta_w", "eta_a", "eta_b", "eta_delta", "force_gain", "eta_p", "eps_r",
 )  # fmt: skip
-UNIT_INTERVAL_GAINS = ("alpha1", "alpha3")
+UNIT_INTERVAL_GAINS = tuple(n for n in TUNABLE_GAINS if GAIN_DOMAINS[n] == EXPONENT)
 
 
 def _softplus_inverse(x):
@@ -107,27 +108,34 @@ class LossScale(NamedTuple):
     torque_variation: jax.Array
 
 
-def batch_metrics(
-    raw,
-    arm: Arm,
-    cases: Case,
-    reference: Reference,
-    config: SimConfig,
-    model_arm=None,
-    gain_scale: dict | None = None,
-):
-    """Metrics of a vmapped batch of variants under the tuned gains `raw`.
+class TuneProblem(NamedTuple):
+    """What a tuning loss is evaluated on: one pytree, so jit and grad take it whole.
 
-    `arm` is one plant or a batch of them (then `model_arm` is the controller's);
-    `gain_scale` is from `gain_scales` (default: unscaled softplus).
+    Attributes:
+        arm: the plant, or a batch of plants with the leading axis of `cases`.
+        cases: batched `Case`; the tuned gains replace their gains.
+        reference: shared by the batch.
+        model_arm: the controller's arm when the plants vary (else None).
+        gain_scale: from `gain_scales` (None: unscaled softplus).
     """
-    tuned = cases._replace(gains=raw_to_gains(raw, cases.gains, gain_scale))
-    arm_axis = 0 if arm.dh.ndim == 3 else None
-    run = jax.vmap(simulate, in_axes=(arm_axis, 0, None, None, None))
-    return run(arm, tuned, reference, config, model_arm).metrics
+
+    arm: Arm
+    cases: Case
+    reference: Reference
+    model_arm: Arm | None = None
+    gain_scale: dict | None = None
+
+
+def batch_metrics(raw: dict, problem: TuneProblem, config: SimConfig):
+    """Metrics of the problem's vmapped batch of variants under the tuned gains `raw`."""
+    cases = problem.cases
+    tuned = cases._replace(gains=raw_to_gains(raw, cases.gains, problem.gain_scale))
+    run = vmap_simulate(problem.arm.dh.ndim == 3)
+    return run(problem.arm, tuned, problem.reference, config, problem.model_arm, None).metrics
 
 
 def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
+    """The mean over variants of the weighted, relative metrics (see `LossWeights`)."""
     per_variant = (
         (metrics.e_t / scale.e_t) ** 2
         + weights.peak_torque * (metrics.peak_torque / scale.peak_torque) ** 2
@@ -137,34 +145,40 @@ def loss_from_metrics(metrics, weights: LossWeights, scale: LossScale):
 
 
 def rollout_loss(
-    raw, arm, cases, reference, config, weights, scale, model_arm=None, gain_scale=None
+    raw: dict, problem: TuneProblem, config: SimConfig, weights: LossWeights, scale: LossScale
 ):
-    """(loss, metrics) for a batch of variants; differentiable in `raw`."""
-    metrics = batch_metrics(raw, arm, cases, reference, config, model_arm, gain_scale)
+    """(loss, metrics) for the problem's batch of variants; differentiable in `raw`."""
+    metrics = batch_metrics(raw, problem, config)
     return loss_from_metrics(metrics, weights, scale), metrics
 
 
+SCHEDULES = ("constant", "cosine")
+
+
 def make_optimizer(learning_rate: float, iterations: int, schedule: str, clip_norm: float):
-    """Adam with global-norm clipping; a step is skipped if its loss is not finite.
+    """Adam with global-norm clipping (`tune` handles non-finite steps itself).
 
     Args:
         learning_rate: peak learning rate (on the raw parameters).
         iterations: number of steps (for the cosine schedule).
         schedule: "constant" or "cosine".
         clip_norm: clip the raw gradient to this global norm.
+
+    Returns:
+        An optax `GradientTransformation`.
     """
     if schedule == "constant":
         lr = learning_rate
     elif schedule == "cosine":
         lr = optax.cosine_decay_schedule(learning_rate, max(iterations, 1), alpha=0.1)
     else:
-        raise ValueError(f"tune.schedule must be 'constant' or 'cosine', got {schedule!r}")
-    return optax.apply_if_finite(
-        optax.chain(optax.clip_by_global_norm(clip_norm), optax.adam(lr)), max_consecutive_errors=10
-    )
+        raise ValueError(f"tune.schedule must be one of {SCHEDULES}, got {schedule!r}")
+    return optax.chain(optax.clip_by_global_norm(clip_norm), optax.adam(lr))
 
 
 class TuneHistory(NamedTuple):
+    """Per iteration: training loss, held-out loss, raw-gradient norm, wall seconds."""
+
     loss: list
     heldout_loss: list
     grad_norm: list
@@ -172,73 +186,68 @@ class TuneHistory(NamedTuple):
 
 
 def tune(
-    arm: Arm,
-    train_cases: Case,
-    heldout_cases: Case,
-    reference: Reference,
+    train: TuneProblem,
+    heldout: TuneProblem,
     config: SimConfig,
     names,
     *,
     iterations: int,
-    optimizer,
+    optimizer: optax.GradientTransformation,
     weights: LossWeights | None = None,
     log=print,
-    heldout_arm: Arm | None = None,
-    model_arm: Arm | None = None,
 ):
     """Gradient descent on the named gains over a batch of training variants.
 
+    A step whose loss or gradient is not finite (a variant left RK4's stability
+    region, e.g. K_r past ~36 at 0.01 s) is not taken: the gains go back to the last
+    ones with a finite loss and every later step is halved. This is the one NaN
+    policy; the optimizer never sees a non-finite gradient.
+
     Args:
-        arm: the plant.
-        train_cases, heldout_cases: batched `Case`s sharing their starting gains.
-        reference: from `make_reference(arm, config)`.
+        train: the training variants; their cases' gains (the first's) are the start.
+        heldout: the held-out variants, reported each iteration, never trained on.
         config: the training rollout (use smooth=True, record=False).
         names: gains to tune (subset of `TUNABLE_GAINS`).
         iterations: optimizer steps.
         optimizer: an optax transformation (see `make_optimizer`).
         weights: loss weights.
         log: called with one line per iteration.
-        heldout_arm: the held-out plants (default: `arm`).
-        model_arm: the controller's arm when the plants vary.
 
     Returns:
         (tuned Gains (unbatched), TuneHistory).
+
+    Raises:
+        ValueError: for a gain that cannot be tuned.
     """
     weights = LossWeights() if weights is None else weights
     unknown = set(names) - set(TUNABLE_GAINS)
     if unknown:
         raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
-    start_gains = jax.tree.map(lambda x: x[0], train_cases.gains)
+    start_gains = jax.tree.map(lambda x: x[0], train.cases.gains)
     gain_scale = gain_scales(start_gains, names)
+    train, heldout = train._replace(gain_scale=gain_scale), heldout._replace(gain_scale=gain_scale)
     raw = gains_to_raw(start_gains, names, gain_scale)
-    heldout_arm = arm if heldout_arm is None else heldout_arm
-    metrics_fn = jax.jit(batch_metrics, static_argnums=4)
-    base = metrics_fn(raw, arm, train_cases, reference, config, model_arm, gain_scale)
+    metrics_fn = jax.jit(batch_metrics, static_argnames="config")
+    base = metrics_fn(raw, train, config)
     scale = LossScale(
         jnp.mean(base.e_t), jnp.mean(base.peak_torque), jnp.mean(base.torque_variation)
     )
-    grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnums=4)
+    grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnames="config")
 
-    def heldout_fn(r):  # the same compiled metrics as above when the batch shapes agree
-        held = metrics_fn(r, heldout_arm, heldout_cases, reference, config, model_arm, gain_scale)
-        return loss_from_metrics(held, weights, scale)
+    def heldout_loss(r):  # the same compiled metrics as above when the batch shapes agree
+        return loss_from_metrics(metrics_fn(r, heldout, config), weights, scale)
 
     state = optimizer.init(raw)
     history = TuneHistory([], [], [], [])
-    # A step can leave RK4's stability region (e.g. K_r past ~36 at 0.01 s): a variant
-    # diverges and the loss is NaN. Then go back to the last gains with a finite loss
-    # and halve the step from there on.
     good, step_scale = (raw, state), 1.0
     for it in range(iterations):
         tic = time.perf_counter()
-        (loss, _), grads = grad_fn(
-            raw, arm, train_cases, reference, config, weights, scale, model_arm, gain_scale
-        )
+        (loss, _), grads = grad_fn(raw, train, config, weights, scale)
         gnorm = optax.tree.norm(grads)
         finite = bool(jnp.isfinite(loss) & jnp.isfinite(gnorm))
         if finite:
             good = (raw, state)
-            held = heldout_fn(raw)
+            held = heldout_loss(raw)
             updates, state = optimizer.update(grads, state, raw)
             updates = optax.tree.scale(step_scale, updates)
             raw = optax.apply_updates(raw, updates)
@@ -253,23 +262,26 @@ def tune(
         note = "" if finite else f"  not finite: back to the last good gains, step x{step_scale:g}"
         log(f"iteration {it + 1}/{iterations}  loss {float(loss):.4f}  held-out {float(held):.4f}  "
             f"|grad| {float(gnorm):.3g}  {seconds:.1f} s{note}")  # fmt: skip
-    final = metrics_fn(raw, arm, train_cases, reference, config, model_arm, gain_scale)
+    final = metrics_fn(raw, train, config)
     if not bool(jnp.isfinite(loss_from_metrics(final, weights, scale))):
         raw = good[0]  # the last step diverged: keep the last gains that did not
-    tuned = raw_to_gains(raw, start_gains, gain_scale)
-    return tuned, history
+    return raw_to_gains(raw, start_gains, gain_scale), history
 
 
 def gains_dict(gains: Gains, names=None) -> dict:
+    """Gain name -> value as plain lists and floats (for JSON)."""
     names = names or Gains._fields
     return {n: np.asarray(getattr(gains, n)).tolist() for n in names}
 
 
-def save_gains(path: str, gains: Gains, controller: int, names) -> None:
-    """Writes gains.json: {"controller": k, "tuned": [...], "gains": {name: value}}."""
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(
-            dict(controller=controller, tuned=list(names), gains=gains_dict(gains)), f, indent=2
-        )
-    os.replace(tmp, path)
+def save_gains(path: str, gains: Gains, controller: int, names) -> str:
+    """Writes gains.json atomically: {"controller": k, "tuned": [...], "gains": {name: value}}."""
+    record = dict(controller=controller, tuned=list(names), gains=gains_dict(gains))
+    return write_text(path, json.dumps(record, indent=2))
+
+
+def load_gains(path: str) -> dict:
+    """Gains written by `jaxarm tune` (`gains.json`): a dict of Table 2 names."""
+    with open(path) as f:
+        data = json.load(f)
+    return data.get("gains", data)

@@ -34,7 +34,7 @@ def _z_to(direction: np.ndarray) -> np.ndarray:
 
 
 def _origin(xyz, rpy=(0.0, 0.0, 0.0)) -> str:
-    f = lambda v: " ".join(f"{float(c):.17g}" for c in v)  # noqa: E731
+    f = lambda v: " ".join(f"{float(c):.17g}" for c in v)
     return f'<origin xyz="{f(xyz)}" rpy="{f(rpy)}"/>'
 
 

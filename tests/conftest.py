@@ -9,7 +9,7 @@ jax.config.update("jax_enable_x64", True)
 
 @pytest.fixture(scope="module")
 def arm():
-    """The paper's arm (modules may define their own)."""
+    """The paper's arm, float64."""
     return ja.paper_arm()
 
 
@@ -18,7 +18,7 @@ def tuning_setup(arm):
     """horizon -> (SimConfig for tuning rollouts, its Reference) on the paper's path."""
 
     def make(horizon):
-        config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
+        config = ja.tuning_config(horizon)
         return config, ja.make_reference(arm, config)
 
     return make

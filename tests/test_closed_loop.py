@@ -1,39 +1,32 @@
 """The closed loop of Section 4: the paper's qualitative results and bad input."""
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import tree_allclose
 
 import jaxarm as ja
 
+BAD_INPUT = [
+    (lambda: ja.paper_case(6), "unknown case"),
+    (lambda: ja.paper_case(4, alpha1=1.5), "alpha1"),
+    (lambda: ja.paper_case(4, alpha3=0.0), "alpha3"),
+    (lambda: ja.paper_case(4, k_r=-1.0), "k_r"),
+    (lambda: ja.paper_case(4, force_gain=(0.006, 0.0, 0.006)), "force_gain"),
+    (lambda: ja.paper_case(4, c1=0.0), "c1"),
+    (lambda: ja.paper_case(4, kr=3.0), "unknown gain"),
+    (lambda: ja.SimConfig(step=0.03), "must divide"),
+    (lambda: ja.SimConfig(horizon=10.01), "must divide"),
+    (lambda: ja.SimConfig(step=-0.01), "step"),
+    (lambda: ja.SimConfig(time_law="cubic"), "time_law"),
+    (lambda: ja.SimConfig(smoothing=0.1), "smoothing"),
+]
 
-@pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
 
-
-def test_bad_input_is_refused_before_compiling():
-    with pytest.raises(ValueError, match="unknown case"):
-        ja.paper_case(6)
-    with pytest.raises(ValueError, match="alpha1"):
-        ja.paper_case(4, alpha1=1.5)
-    with pytest.raises(ValueError, match="alpha3"):
-        ja.paper_case(4, alpha3=0.0)
-    with pytest.raises(ValueError, match="k_r"):
-        ja.paper_case(4, k_r=-1.0)
-    with pytest.raises(ValueError, match="force_gain"):
-        ja.paper_case(4, force_gain=(0.006, 0.0, 0.006))
-    with pytest.raises(ValueError, match="c1"):
-        ja.paper_case(4, c1=0.0)
-    with pytest.raises(ValueError, match="unknown gain"):
-        ja.paper_case(4, kr=3.0)
-    with pytest.raises(ValueError, match="must divide"):
-        ja.SimConfig(step=0.03)
-    with pytest.raises(ValueError, match="must divide"):
-        ja.SimConfig(horizon=10.01)
-    with pytest.raises(ValueError, match="step"):
-        ja.SimConfig(step=-0.01)
+@pytest.mark.parametrize(("make", "named"), BAD_INPUT)
+def test_bad_input_is_refused_before_compiling(make, named):
+    with pytest.raises(ValueError, match=named):
+        make()
 
 
 def test_path_outside_the_workspace_is_refused(arm):
@@ -60,8 +53,8 @@ def test_paper_path_points():
 
 def test_inverse_kinematics_reaches_the_path(arm):
     path = ja.paper_path()
-    rotation = jnp.asarray(ja._path.PAPER_ORIENTATION)
-    q = jnp.radians(jnp.asarray(ja._path.PAPER_INITIAL_GUESS_DEG))
+    rotation = jnp.asarray(ja.PAPER_ORIENTATION)
+    q = jnp.radians(jnp.asarray(ja.PAPER_INITIAL_GUESS_DEG))
     for sigma in np.linspace(0, float(path.length()), 12):
         result = ja.inverse_kinematics(
             arm, ja.pose_matrix(rotation, path.point(jnp.asarray(sigma))), q
@@ -76,9 +69,8 @@ def test_batch_equals_single_runs(arm):
     reference = ja.make_reference(arm, config)
     cases = [ja.paper_case(k) for k in (1, 3, 5)]  # law (13); no f_s; law (24), Ĝ ≠ G
     batch = ja.simulate_batch(arm, ja.stack(cases), reference, config).metrics
-    single = jax.jit(ja.simulate, static_argnums=3)
     for i, case in enumerate(cases):
-        alone = single(arm, case, reference, config).metrics
+        alone = ja.simulate_jit(arm, case, reference, config).metrics
         for field in ("e_x", "e_y", "e_z", "e_f", "peak_torque"):
             np.testing.assert_allclose(getattr(batch, field)[i], getattr(alone, field), rtol=1e-9)
 
@@ -89,6 +81,31 @@ def test_halving_the_step_barely_moves_e_t(arm):
     for step in (0.01, 0.005):
         config = ja.SimConfig(horizon=60.0, step=step, path_duration=1000.0)  # switch-on at 50 s
         reference = ja.make_reference(arm, config)
-        out = jax.jit(ja.simulate, static_argnums=3)(arm, ja.paper_case(4), reference, config)
+        out = ja.simulate_jit(arm, ja.paper_case(4), reference, config)
         results.append(float(out.metrics.e_t))
     assert abs(results[1] - results[0]) < 0.02 * results[1]
+
+
+def test_progress_reaches_the_callable_without_recompiling(arm):
+    config = ja.SimConfig(horizon=10.0, path_duration=1000.0, record=False)
+    reference = ja.make_reference(arm, config)
+    cases = ja.stack([ja.paper_case(4), ja.paper_case(2)])
+    first, second = [], []
+    quiet = ja.simulate_batch(arm, cases, reference, config).metrics
+    ja.simulate_batch(arm, cases, reference, config, progress=first.append)
+    compiled = ja._closed_loop._simulate_batch._cache_size()
+    loud = ja.simulate_batch(arm, cases, reference, config, progress=second.append).metrics
+    assert ja._closed_loop._simulate_batch._cache_size() == compiled  # a new sink, no compile
+    step = ja.PROGRESS_EVERY * config.record_interval
+    assert first == second == pytest.approx([step, 2 * step])  # every 100 records of 0.05 s
+    for a, b in zip(quiet, loud, strict=True):
+        np.testing.assert_array_equal(a, b)  # reporting changes nothing
+    with pytest.raises(ValueError, match="progress must be callable"):
+        ja.simulate_batch(arm, cases, reference, config, progress="bar")
+
+
+def test_unstack_inverts_stack_and_tuned_gains_skip_law_13():
+    cases = ja.paper_cases([1, 4], {"k_r": 20.0})
+    assert float(cases[0].gains.k_r) == 0.0 and float(cases[1].gains.k_r) == 20.0
+    for one, back in zip(cases, ja.unstack(ja.stack(cases)), strict=True):
+        tree_allclose(back, one, rtol=0)

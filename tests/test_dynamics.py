@@ -9,11 +9,6 @@ pin = pytest.importorskip("pinocchio")
 
 
 @pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
-
-
-@pytest.fixture(scope="module")
 def pin_model(arm):
     model = pin.buildModelFromXML(ja.to_urdf(arm))
     return model, model.createData()
@@ -80,7 +75,7 @@ def test_jacobian_dot_qdot_matches_finite_difference(arm):
     rng = np.random.default_rng(3)
     q, qd = jnp.asarray(rng.normal(size=6)), jnp.asarray(rng.normal(size=6))
     eps = 1e-6
-    jac = lambda q_: ja.geometric_jacobian(arm, q_)  # noqa: E731
+    jac = lambda q_: ja.geometric_jacobian(arm, q_)
     fd = (jac(q + eps * qd) - jac(q - eps * qd)) @ qd / (2 * eps)
     np.testing.assert_allclose(ja.jacobian_dot_qdot(arm, q, qd), fd, atol=1e-6)
 
@@ -110,7 +105,7 @@ def test_vmap_equals_loop_and_no_recompile(arm):
 def test_float32_runs_in_float32_and_agrees(arm):
     arm32 = ja.paper_arm(dtype=jnp.float32)
     qs, qds = random_states(10, seed=6)
-    f = lambda a, q, qd: ja.forward_dynamics(a, q, qd, jnp.zeros(6, q.dtype))  # noqa: E731
+    f = lambda a, q, qd: ja.forward_dynamics(a, q, qd, jnp.zeros(6, q.dtype))
     out32 = jax.jit(jax.vmap(lambda q, qd: f(arm32, q, qd)))(
         qs.astype(np.float32), qds.astype(np.float32)
     )
@@ -128,3 +123,8 @@ def test_gradients_are_finite_at_rest(arm):
     q = jnp.asarray(np.random.default_rng(7).normal(size=6))
     grads = jax.jit(jax.grad(loss, argnums=(0, 1, 2)))(0.2, q, jnp.zeros(6))
     assert all(bool(jnp.all(jnp.isfinite(g))) for g in grads)
+    rest = jnp.zeros(6)
+    for jacobian in (jax.jacfwd, jax.jacrev):  # ∂τ_drag/∂q̇ = 0 at rest, both modes
+        d_drag = jax.jit(jacobian(lambda qd: ja.drag_torque(arm, q, qd)))(rest)
+        assert bool(jnp.all(jnp.isfinite(d_drag)))
+        np.testing.assert_array_equal(d_drag, np.zeros((6, 6)))

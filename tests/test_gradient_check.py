@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm import _tune
 
-NAMES = _tune.TUNABLE_GAINS
+NAMES = ja.TUNABLE_GAINS
 
 
 @pytest.mark.slow
@@ -30,13 +29,13 @@ def test_gradient_matches_central_differences(arm, tuning_setup):
         disturbance=case.disturbance._replace(onset=jnp.asarray(5.0)),
         initial_offset=jnp.asarray([0.01, -0.01, 0.01]),
     )
-    cases = ja.stack([case])
-    weights = _tune.LossWeights(peak_torque=0.1, chattering=0.01)
-    scale = _tune.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
-    raw = _tune.gains_to_raw(case.gains, NAMES)
+    problem = ja.TuneProblem(arm, ja.stack([case]), reference)
+    weights = ja.LossWeights(peak_torque=0.1, chattering=0.01)
+    scale = ja.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    raw = ja.gains_to_raw(case.gains, NAMES)
 
     def loss(r):
-        return _tune.rollout_loss(r, arm, cases, reference, config, weights, scale)[0]
+        return ja.rollout_loss(r, problem, config, weights, scale)[0]
 
     grad = jax.jit(jax.grad(loss))(raw)
     flat, unravel = jax.flatten_util.ravel_pytree(raw)

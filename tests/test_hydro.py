@@ -1,14 +1,8 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import jaxarm as ja
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
 
 
 def test_added_mass_is_the_acceleration_part(arm):
@@ -125,7 +119,7 @@ def test_lagrangian_added_mass_velocity_is_christoffel_of_m_a(arm):
     # Independent route: d/dt(∂T/∂q̇) - ∂T/∂q at q̈ = 0 for T = ½ q̇ᵀ M_A(q) q̇.
     rng = np.random.default_rng(7)
     q, qd = jnp.asarray(rng.normal(size=6)), jnp.asarray(rng.normal(size=6))
-    kinetic = lambda q_, qd_: 0.5 * qd_ @ ja.added_mass_matrix(arm, q_) @ qd_  # noqa: E731
+    kinetic = lambda q_, qd_: 0.5 * qd_ @ ja.added_mass_matrix(arm, q_) @ qd_
     dt_dqd = jax.jvp(lambda q_: jax.grad(kinetic, 1)(q_, qd), (q,), (qd,))[1]
     expected = dt_dqd - jax.grad(kinetic, 0)(q, qd)
     # Joint 6 turns the tool about its own axis, which moves no water: its entry is 0

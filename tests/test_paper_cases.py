@@ -11,12 +11,6 @@ import pytest
 
 import jaxarm as ja
 
-
-@pytest.fixture(scope="module")
-def arm():
-    return ja.paper_arm()
-
-
 # One batch of four variants serves the tests below.
 VARIANTS = ("case1", "case4", "case5", "constant_force")
 
@@ -68,7 +62,7 @@ def test_exact_model_without_disturbance_drives_s_to_zero(arm):
     case1 = ja.paper_case(1)
     quiet = case1._replace(disturbance=case1.disturbance._replace(
         torque=jnp.zeros(6), force=jnp.zeros(3)))  # fmt: skip
-    run = jax.jit(ja.simulate, static_argnums=3)(arm, quiet, reference, config)
+    run = ja.simulate_jit(arm, quiet, reference, config)
     records = jax.tree.map(np.asarray, run.records)
     late = records.time > 150
     assert np.abs(records.surface[late]).max() < 1e-3

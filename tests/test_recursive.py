@@ -4,6 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import tree_allclose
 
 import jaxarm as ja
 from jaxarm._linalg import cholesky_solve
@@ -120,8 +121,5 @@ def test_closed_loop_matches_the_oracle_over_20_s():
         config = ja.SimConfig(horizon=20.0, path_duration=1000.0, record=False, dynamics=dynamics)
         reference = ja.make_reference(arm, config)
         metrics[dynamics] = ja.simulate_batch(arm, cases, reference, config).metrics
-    for field in ja.Metrics._fields:
-        new = np.asarray(getattr(metrics["recursive"], field), float)
-        old = np.asarray(getattr(metrics["autodiff"], field), float)
-        np.testing.assert_allclose(new, old, rtol=1e-9, atol=0, err_msg=field)
+    tree_allclose(metrics["recursive"], metrics["autodiff"], rtol=1e-9)
     assert not np.any(np.asarray(metrics["recursive"].diverged))

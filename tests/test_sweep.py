@@ -19,8 +19,7 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm import _sweep
-from jaxarm._sweep_config import PARAMS
+from jaxarm import _plots, _report, _sweep
 
 FAST = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -56,6 +55,7 @@ fluid_density = { dist = "normal", mean = 1025.9, std = 5.0, low = 1000.0, high 
 drag_coefficient = { dist = "uniform", low = 0.8, high = 1.3 }
 added_mass_coefficient = { dist = "uniform", low = 0.6, high = 1.0 }
 link_diameter = { dist = "uniform", low = 0.19, high = 0.21 }
+link_density = { dist = "uniform", low = 2600.0, high = 2800.0 }
 """
 KR_RANDOM = 'k_r = { dist = "uniform", low = 20.0, high = 35.0, controllers = [2, 3, 4] }'
 KR_DIVERGING = 'k_r = { dist = "grid", values = [30.0, 1.0e5], controllers = [2, 3, 4] }'
@@ -160,7 +160,7 @@ def test_sweep_equals_each_variant_alone(baseline):
             initial_offset=jnp.asarray([row["initial_offset_x"], 0.0, row["initial_offset_z"]]),
         )
         metrics = alone(nominal, case, reference, sim).metrics
-        for column, field, _ in _sweep.METRICS:
+        for column, field, _ in ja.METRIC_COLUMNS:
             np.testing.assert_allclose(
                 row[column], float(getattr(metrics, field)), rtol=1e-9, atol=1e-12, err_msg=column
             )
@@ -181,6 +181,7 @@ def test_plant_parameters_reach_the_plant_not_the_model():
             fluid_density=batch.values["fluid_density"][i],
             drag_coefficient=batch.values["drag_coefficient"][i],
             added_mass_coefficient=batch.values["added_mass_coefficient"][i],
+            link_density=batch.values["link_density"][i],
         )
         mine = jax.tree.map(lambda x, i=i: x[i], batch.arm)
         for leaf, ref in zip(jax.tree.leaves(mine), jax.tree.leaves(plant), strict=True):
@@ -375,7 +376,7 @@ def test_shipped_configs_load_and_draw(name):
     variants = ja.make_variants(config, seed=0)
     batch = ja.variant_batch(variants, np.arange(min(config.runs, 16)))
     for key, values in batch.values.items():
-        assert PARAMS[key].domain.contains(values).all(), key
+        assert ja.PARAMS[key].domain.contains(values).all(), key
     ja.make_gains(**{k: v[0] for k, v in zip(ja.Gains._fields, batch.cases.gains, strict=True)})
 
 
@@ -391,13 +392,56 @@ def test_plots_from_a_table(tmp_path):
         E_f=rng.uniform(1, 10, n),
         diverged=np.arange(n) == 3,
     )
-    paths = _sweep.plot_cdfs(table, (2, 4), str(tmp_path))
-    paths += _sweep.plot_sensitivity(table, ["onset", "k_r"], (2, 4), str(tmp_path))
+    paths = _plots.plot_cdfs(table, (2, 4), str(tmp_path))
+    paths += _plots.plot_sensitivity(table, ["onset", "k_r"], (2, 4), str(tmp_path))
     assert [os.path.basename(p) for p in paths] == ["cdf_E_t.png", "cdf_E_f.png",
                                                     "sensitivity.png"]  # fmt: skip
     assert all(os.path.getsize(p) > 1000 for p in paths)
-    assert _sweep.worst_runs(table, (2, 4)) == {
+    assert _report.worst_runs(table, (2, 4)) == {
         c: int(np.flatnonzero((table["controller"] == c) & ~table["diverged"])[
             np.argmax(table["E_t"][(table["controller"] == c) & ~table["diverged"]])])
         for c in (2, 4)
     }  # fmt: skip
+
+
+def _read(root, path):
+    """The leaf at a parameter path such as "initial_offset[2]" (the test's own reader)."""
+    field, _, index = path.partition("[")
+    node = root
+    for part in field.split("."):
+        node = getattr(node, part)
+    node = np.asarray(node)
+    return node[..., int(index[:-1])] if index else node
+
+
+@pytest.mark.parametrize("name", list(ja.PARAMS))
+def test_every_parameter_reaches_its_target_and_nothing_else(name):
+    param = ja.PARAMS[name]
+    value = 0.5 if param.domain.high == 1.0 else 0.37  # inside every domain, unlike any default
+    config = parse(f"[sweep]\ncontrollers = [4]\nvariants = 1\n[params]\n{name} = {value}\n")
+    batch = ja.variant_batch(ja.make_variants(config), [0])
+    plain = ja.variant_batch(
+        ja.make_variants(parse("[sweep]\ncontrollers = [4]\nvariants = 1\n")), [0]
+    )
+    assert config.plant_varies == (param.side == "plant")
+    base_arm = jax.tree.map(lambda x: np.asarray(x)[None], ja.paper_arm())
+    before = dict(case=plain.cases, arm=base_arm)
+    after = dict(case=batch.cases, arm=batch.arm if config.plant_varies else base_arm)
+    touched = set()
+    for target in param.targets:
+        side, path = ("arm", target[4:]) if target.startswith("arm.") else ("case", target)
+        new, old = _read(after[side], path), _read(before[side], path)
+        expected = {"set": np.full_like(old, value), "scale": old * value, "add": old + value}
+        np.testing.assert_array_equal(new, expected[param.mode], err_msg=target)
+        touched.add((side, path.split("[")[0]))
+    # every other leaf is the paper's
+    for side in ("case", "arm"):
+        flat_new = jax.tree_util.tree_flatten_with_path(after[side])[0]
+        flat_old = jax.tree_util.tree_leaves(before[side])
+        for (key, new), old in zip(flat_new, flat_old, strict=True):
+            path = jax.tree_util.keystr(key, simple=True, separator=".")
+            if (side, path) not in touched:
+                if path == "initial_offset" and name.startswith("initial_offset_"):
+                    continue  # the other two components are checked by their own rows
+                np.testing.assert_array_equal(new, old, err_msg=f"{name} moved {side}.{path}")
+    assert batch.values[name].tolist() == [value]

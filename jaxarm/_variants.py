@@ -1,0 +1,140 @@
+"""A sweep's variants: the draws, and any subset of its runs as one batch.
+
+Run r of a sweep is variant r // C under controller r % C (C controllers).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._arm import Arm, paper_arm
+from ._cases import Case, paper_cases
+from ._params import apply, own_values
+from ._sweep_config import SweepConfig, sample_variants
+
+
+class Variants(NamedTuple):
+    """A sweep's variants, drawn and ready to batch.
+
+    Attributes:
+        config: the sweep.
+        seed: its seed.
+        samples: parameter name -> (variants,) drawn values.
+        base: the controllers' paper cases stacked on a leading axis (NumPy leaves).
+        arm: the nominal arm (the controller's, and the plant's unless the plant varies).
+        gains: Table 2 overrides given to cases 2-5 (or None).
+    """
+
+    config: SweepConfig
+    seed: int
+    samples: dict[str, np.ndarray]
+    base: Case
+    arm: Arm
+    gains: dict | None
+
+    @property
+    def dtype(self):
+        return self.arm.dtype
+
+
+class VariantBatch(NamedTuple):
+    """Some runs of a sweep as one batch (NumPy leaves, leading axis = run).
+
+    Attributes:
+        arm: the plants, batched, when the config varies the plant; else the nominal arm.
+        cases: batched `Case`.
+        model_arm: the controller's arm (the nominal one) when the plant varies, else None.
+        values: parameter name -> (runs,) value each run used (a parameter
+            restricted to some controllers shows the others' own value).
+        variant, controller: (runs,) variant index and paper case of each run.
+    """
+
+    arm: Arm
+    cases: Case
+    model_arm: Arm | None
+    values: dict[str, np.ndarray]
+    variant: np.ndarray
+    controller: np.ndarray
+
+
+def make_variants(
+    config: SweepConfig, seed: int = 0, *, dtype=None, gains: dict | None = None
+) -> Variants:
+    """Draws the variants of `config` (checking every drawn value) and the base cases.
+
+    Args:
+        config: the sweep.
+        seed: non-negative integer.
+        dtype: float dtype of the runs (default: JAX's default float).
+        gains: Table 2 overrides for cases 2-5 (e.g. from `jaxarm tune`).
+
+    Returns:
+        `Variants`.
+
+    Raises:
+        ValueError: for a drawn value outside its domain or a bad gain.
+    """
+    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
+    samples = sample_variants(config, seed)
+    cases = paper_cases(config.controllers, gains, dtype=dtype)
+    base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
+    return Variants(config, int(seed), samples, base, paper_arm(dtype=dtype), gains)
+
+
+def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
+    """Parameter name -> (len(rows),) value each run uses: the variant's draw, or the
+    controller's own value where the parameter is restricted to other controllers."""
+    config = variants.config
+    rows = np.asarray(rows, np.int64)
+    count = len(config.controllers)
+    which = rows % count
+    controller = np.asarray(config.controllers)[which]
+    nominal = jax.tree.map(np.asarray, variants.arm)
+    values = {}
+    for name, dist in config.params.items():
+        own = own_values(name, variants.base, nominal)[which]
+        applies = (
+            np.ones(len(rows), bool)
+            if dist.controllers is None
+            else np.isin(controller, dist.controllers)
+        )
+        values[name] = np.where(applies, variants.samples[name][rows // count], own)
+    return values
+
+
+def variant_batch(variants: Variants, rows) -> VariantBatch:
+    """The runs `rows` of the sweep as one batch.
+
+    Args:
+        variants: from `make_variants`.
+        rows: run indices; run r is variant r // C under controller r % C.
+
+    Returns:
+        `VariantBatch`.
+    """
+    config = variants.config
+    rows = np.asarray(rows, np.int64)
+    count = len(config.controllers)
+    variant, which = rows // count, rows % count
+    cases = jax.tree.map(lambda x: x[which], variants.base)
+    nominal = jax.tree.map(np.asarray, variants.arm)
+    arms = (
+        jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + x.shape).copy(), nominal)
+        if config.plant_varies
+        else None
+    )
+    values = run_values(variants, rows)
+    for name, v in values.items():
+        cases, arms = apply(name, cases, arms, v)
+    return VariantBatch(
+        arm=arms if config.plant_varies else variants.arm,
+        cases=cases,
+        model_arm=variants.arm if config.plant_varies else None,
+        values=values,
+        variant=variant,
+        controller=np.asarray(config.controllers)[which],
+    )
