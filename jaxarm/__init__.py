@@ -9,11 +9,14 @@ from ._arm import paper_arm as paper_arm
 from ._cases import CASE_NAMES as CASE_NAMES
 from ._cases import GAIN_DOMAINS as GAIN_DOMAINS
 from ._cases import PAPER_TABLE3 as PAPER_TABLE3
+from ._cases import PID_SURFACES as PID_SURFACES
 from ._cases import TABLE2 as TABLE2
 from ._cases import Case as Case
 from ._cases import Disturbance as Disturbance
 from ._cases import Gains as Gains
 from ._cases import Nominal as Nominal
+from ._cases import TunedGains as TunedGains
+from ._cases import gains_for as gains_for
 from ._cases import make_gains as make_gains
 from ._cases import paper_case as paper_case
 from ._cases import paper_cases as paper_cases
@@ -91,6 +94,9 @@ from ._recursive import spatial_arm as spatial_arm
 from ._recursive import spatial_plant_terms as spatial_plant_terms
 from ._report import results_table as results_table
 from ._report import summarize as summarize
+from ._reproduce import LITERAL as LITERAL
+from ._reproduce import RUN_NAMES as RUN_NAMES
+from ._reproduce import CaseRuns as CaseRuns
 from ._reproduce import findings as findings
 from ._reproduce import reproduce as reproduce
 from ._reproduce import run_cases as run_cases

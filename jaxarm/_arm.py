@@ -9,6 +9,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._dtypes import float_dtype
+
 NUM_JOINTS = 6
 
 # Defaults for what the paper leaves out; each is a named parameter of `paper_arm`.
@@ -112,8 +114,15 @@ def make_arm(
         ValueError: naming the field that has the wrong shape, a NaN, or a
             non-positive value where a positive one is needed.
     """
-    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
-    cylinder_link = tuple(int(i) for i in np.asarray(cylinder_link).ravel())
+    dtype = float_dtype(dtype, "Arm dtype")
+    links = np.asarray(cylinder_link).ravel()
+    if not (
+        np.issubdtype(links.dtype, np.integer) or (links.size and np.all(links == np.round(links)))
+    ):
+        raise ValueError(f"Arm.cylinder_link must be link indices 0..5, got {cylinder_link!r}")
+    cylinder_link = tuple(int(i) for i in links)
+    if isinstance(quadrature_points, bool) or not isinstance(quadrature_points, int | np.integer):
+        raise ValueError(f"Arm.quadrature_points must be an integer, got {quadrature_points!r}")
     k = len(cylinder_link)
     arrays = dict(
         dh=(dh, (NUM_JOINTS, 3)),
@@ -128,6 +137,9 @@ def make_arm(
     )
     out = {}
     for name, (value, shape) in arrays.items():
+        given = np.asarray(value) if _is_concrete(value) else value
+        if not (np.issubdtype(given.dtype, np.integer) or np.issubdtype(given.dtype, np.floating)):
+            raise ValueError(f"Arm.{name} must be real numbers, got dtype {given.dtype}")
         value = jnp.asarray(value, dtype=dtype)
         if value.shape != shape:
             raise ValueError(f"Arm.{name} must have shape {shape}, got {value.shape}")

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._domain import EXPONENT, NON_NEGATIVE, POSITIVE
+from ._dtypes import float_dtype
 
 NUM_WAVELETS = 5  # m in Section 4
 WAVELET_SEED = 0  # seed for a(0) ~ U[0, 1] (the paper draws it, seed not given)
@@ -99,6 +100,9 @@ class Case(NamedTuple):
         disturbance: `Disturbance`.
         dilation0: (6, m) â(0); translation0, weight0: () initial b̂, Ŵ entries.
         initial_offset: (3,) added to the initial end-effector position, m.
+        literal_pid: () 1 to start ∫sig(θ̇_e)^α₂ at θ_e(0) instead of 0: with case 2's
+            α₂ = 1 the surface's C₂ term is then C₂θ_e, Eq. (36) as printed, not
+            C₂(θ_e - θ_e(0)) (see `paper_case`'s `pid_surface`); 0 for every other case.
     """
 
     gains: Gains
@@ -110,6 +114,14 @@ class Case(NamedTuple):
     translation0: jax.Array
     weight0: jax.Array
     initial_offset: jax.Array
+    literal_pid: jax.Array
+
+
+PID_SURFACES = ("integral", "literal")
+# Gains that define a comparison controller: a gains file never changes them.
+DEFINING_GAINS = {1: ("k_r", "eta_delta"), 2: ("alpha1", "c3"), 3: ("c3",)}
+# Cases that run the same controller (case 5 is case 4 with a 1 % model error).
+SAME_CONTROLLER = {1: (1,), 2: (2,), 3: (3,), 4: (4, 5), 5: (4, 5)}
 
 
 TABLE2 = dict(
@@ -147,7 +159,7 @@ def make_gains(dtype=None, **values) -> Gains:
     unknown = set(values) - set(Gains._fields)
     if unknown:
         raise ValueError(f"unknown gain(s) {sorted(unknown)}; known: {list(Gains._fields)}")
-    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
+    dtype = float_dtype(dtype)
     merged = {**TABLE2, **values}
     gains = Gains(**{k: jnp.asarray(merged[k], dtype) for k in Gains._fields})
     check_gains(gains)
@@ -162,10 +174,12 @@ def check_gains(gains: Gains) -> None:
         v = np.asarray(value)
         if not np.all(np.isfinite(v)):
             raise ValueError(f"gain {name} is not finite: {v}")
-        if name == "force_gain" and v.shape[-1:] != (3,):
+        if name == "force_gain" and v.shape != (3,):
             raise ValueError(
                 f"gain force_gain (diagonal of K_F) must have 3 entries, got shape {v.shape}"
             )
+        if name != "force_gain" and v.shape != ():
+            raise ValueError(f"gain {name} must be a scalar, got shape {v.shape}")
         domain = GAIN_DOMAINS[name]
         if not np.all(domain.contains(v)):
             hint = ": 0 < α < 1, or α = 1 for a linear surface" if domain == EXPONENT else ""
@@ -177,7 +191,12 @@ def _draw_dilation(seed: int, dtype) -> jax.Array:
 
 
 def paper_case(
-    number: int, *, dtype=None, wavelet_seed: int = WAVELET_SEED, **gain_overrides
+    number: int,
+    *,
+    dtype=None,
+    wavelet_seed: int = WAVELET_SEED,
+    pid_surface: str = "integral",
+    **gain_overrides,
 ) -> Case:
     """Case 1-5 of Section 4.
 
@@ -187,18 +206,28 @@ def paper_case(
     surface (4), M̂ = 0.9M, Ĉ = 0.9C, τ_d and F_ext of Eqs. (34)-(35). Case 5:
     case 4 with Ĝ = 0.99G and τ̂_h = 0.99τ_h. Gains: Table 2.
 
+    Case 2's surface has two readings. "integral" (default): Eq. (9) with
+    α₁ = α₂ = 1 and no outer integral, s = θ̇_e + C₁∫θ_e + C₂∫θ̇_e - f_s, whose
+    C₂ term is C₂(θ_e - θ_e(0)). "literal": Eq. (36) as printed,
+    s = θ̇_e + C₁∫θ_e + C₂θ_e - f_s; the two differ by the constant C₂θ_e(0).
+
     Args:
         number: 1 to 5.
         dtype: float dtype.
         wavelet_seed: seed for â(0) ~ U[0, 1].
+        pid_surface: case 2's reading, "integral" or "literal" (only for case 2).
         **gain_overrides: replace Table 2 gains (names of `Gains`).
 
     Returns:
         The case.
     """
-    if number not in CASE_NAMES:
+    if isinstance(number, bool) or number not in CASE_NAMES:
         raise ValueError(f"unknown case {number!r}: the paper has cases 1 to 5")
-    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
+    if pid_surface not in PID_SURFACES:
+        raise ValueError(f"pid_surface must be one of {PID_SURFACES}, got {pid_surface!r}")
+    if pid_surface == "literal" and number != 2:
+        raise ValueError(f"pid_surface='literal' reads case 2's surface, not case {number}'s")
+    dtype = float_dtype(dtype)
     arr = lambda x: jnp.asarray(x, dtype)
     gains = dict(TABLE2)
     use_fs, use_network = 1.0, 1.0
@@ -236,25 +265,66 @@ def paper_case(
         translation0=arr(0.2),
         weight0=arr(0.2),
         initial_offset=arr([0, 0, 0]),
+        literal_pid=arr(1.0 if pid_surface == "literal" else 0.0),
     )
 
 
-def paper_cases(numbers, gains: dict | None = None, *, dtype=None) -> list[Case]:
-    """The paper's cases `numbers`, with Table 2 overrides `gains` (e.g. from `jaxarm tune`).
+class TunedGains(NamedTuple):
+    """Gains tuned for one controller (what `jaxarm tune` writes to gains.json).
 
-    Tuned gains are gains of law (24): they go to cases 2-5, never to case 1,
-    whose law (13) has other gains (ε_r, no K_r).
+    Attributes:
+        controller: the paper case they were tuned for.
+        gains: Table 2 names -> values.
+    """
+
+    controller: int
+    gains: dict
+
+
+def gains_for(number: int, tuned: TunedGains | None) -> dict:
+    """The Table 2 overrides case `number` takes from `tuned`: all of them when it runs
+    the controller they were tuned for (cases 4 and 5 run one controller), none otherwise.
+
+    Raises:
+        ValueError: if `tuned` would change a gain that defines the case (case 2's
+            α₁ = 1 and c₃ = 0, case 3's c₃ = 0, law (13)'s K_r = η_δ = 0).
+    """
+    if tuned is None or number not in SAME_CONTROLLER[tuned.controller]:
+        return {}
+    unknown = set(tuned.gains) - set(Gains._fields)
+    if unknown:
+        raise ValueError(f"unknown gain(s) {sorted(unknown)}; known: {list(Gains._fields)}")
+    own = paper_case(number, dtype=jnp.float64).gains
+    for name in DEFINING_GAINS.get(number, ()):
+        if name in tuned.gains and not np.array_equal(
+            np.asarray(tuned.gains[name], float), np.asarray(getattr(own, name))
+        ):
+            raise ValueError(
+                f"gains for case {tuned.controller} set {name} = {tuned.gains[name]}, but "
+                f"{name} = {float(getattr(own, name)):g} defines case {number} "
+                f"({CASE_NAMES[number]})"
+            )
+    return {k: v for k, v in tuned.gains.items() if k not in DEFINING_GAINS.get(number, ())}
+
+
+def paper_cases(
+    numbers, tuned: TunedGains | None = None, *, dtype=None, wavelet_seed: int = WAVELET_SEED
+) -> list[Case]:
+    """The paper's cases `numbers`, the controller `tuned` is for with its tuned gains.
 
     Args:
         numbers: paper cases, each 1 to 5.
-        gains: Table 2 names -> values (None: Table 2).
+        tuned: gains tuned for one controller (None: Table 2 for all).
         dtype: float dtype.
+        wavelet_seed: seed for â(0).
 
     Returns:
         One `Case` per number, in order.
     """
-    overrides = dict(gains or {})
-    return [paper_case(c, dtype=dtype, **(overrides if c != 1 else {})) for c in numbers]
+    return [
+        paper_case(c, dtype=dtype, wavelet_seed=wavelet_seed, **gains_for(c, tuned))
+        for c in numbers
+    ]
 
 
 def stack(trees):

@@ -105,24 +105,14 @@ def prepare_chunk(
     return PreparedChunk(fn, tuple(args), n)
 
 
-def run_chunk(
-    variants: Variants,
-    rows,
-    reference: Reference,
-    *,
-    size: int | None = None,
-    devices=None,
-    compiler_options: dict | None = None,
-) -> Metrics:
-    """Runs some of a sweep's runs as one batch sharded over `devices`.
+def run_chunk(variants: Variants, rows, reference: Reference, **options) -> Metrics:
+    """`prepare_chunk(variants, rows, reference, **options).run()`: the runs' metrics.
 
     Args:
-        variants, rows, reference, size, devices, compiler_options: as in `prepare_chunk`.
+        variants, rows, reference: as in `prepare_chunk`.
+        **options: its keywords `size`, `devices` and `compiler_options`.
 
     Returns:
         `Metrics` of the runs, NumPy arrays of length len(rows).
     """
-    chunk = prepare_chunk(
-        variants, rows, reference, size=size, devices=devices, compiler_options=compiler_options
-    )
-    return chunk.run()
+    return prepare_chunk(variants, rows, reference, **options).run()

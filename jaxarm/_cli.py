@@ -14,15 +14,26 @@ def _enable_x64() -> None:
     jax.config.update("jax_enable_x64", True)  # the CLI runs in float64, as the tests do
 
 
+EXIT_DIVERGED = 3  # `jaxarm reproduce`: results written, but a case diverged
+
+
 def _reproduce(args) -> int:
     from ._closed_loop import SimConfig
     from ._reproduce import parse_cases, reproduce
     from ._tune import load_gains
+    from ._validate import positive_int
 
     cases = parse_cases(args.cases)
-    config = SimConfig(horizon=args.horizon, step=args.step, record_interval=args.record_interval)
-    gains = load_gains(args.gains) if args.gains else None
-    result = reproduce(cases, args.out, config, gains=gains, figures=not args.no_figures)
+    config = SimConfig(
+        horizon=args.horizon, step=args.step, record_interval=args.record_interval,
+        path_duration=args.path_duration,
+    )  # fmt: skip
+    seeds = positive_int("--seeds", args.seeds)
+    tuned = load_gains(args.gains) if args.gains else None
+    result = reproduce(
+        cases, args.out, config, tuned=tuned, gains_path=args.gains, seeds=seeds,
+        figures=not args.no_figures,
+    )  # fmt: skip
     with open(f"{args.out}/table3.md") as f:
         print(f.read())
     print("Findings:")
@@ -31,14 +42,20 @@ def _reproduce(args) -> int:
     print(
         f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)"
     )
+    if result["diverged"]:
+        runs = ", ".join(str(c) for c in result["diverged"])
+        print(f"jaxarm reproduce: warning: case(s) {runs} diverged (see table3.md); exit code "
+              f"{EXIT_DIVERGED}", file=sys.stderr)  # fmt: skip
+        return EXIT_DIVERGED
     return 0
 
 
 def _export_urdf(args) -> int:
     from ._arm import paper_arm
     from ._urdf import to_urdf
+    from ._validate import positive_number
 
-    text = to_urdf(paper_arm(link_diameter=args.link_diameter))
+    text = to_urdf(paper_arm(link_diameter=positive_number("--link-diameter", args.link_diameter)))
     with open(args.file, "w") as f:
         f.write(text)
     print(f"wrote {args.file}")
@@ -70,7 +87,7 @@ def _tune(args) -> int:
     """`jaxarm tune CONFIG [--iterations K] [--seed S] [--out DIR]`."""
     import jax
 
-    from ._store import write_text
+    from ._store import check_output_folder, write_text
     from ._tune import make_optimizer, save_gains, tune
     from ._tune_config import load_tune_config, tuning_config, tuning_problem
     from ._tune_report import compare_gains, plot_loss, tune_report
@@ -79,7 +96,7 @@ def _tune(args) -> int:
     tc = load_tune_config(args.config)
     if args.iterations is not None:
         tc = tc._replace(iterations=positive_int("--iterations", args.iterations))
-    os.makedirs(args.out, exist_ok=True)
+    check_output_folder(args.out)  # before training, not after it
     config = tuning_config(tc.horizon)
     train = tuning_problem(tc, tc.train_variants, args.seed, config)
     held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)
@@ -104,6 +121,8 @@ def _tune(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ._reproduce import DEFAULT_SEEDS
+
     parser = argparse.ArgumentParser(prog="jaxarm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -111,9 +130,18 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--cases", default="1,2,3,4,5", help="comma-separated cases (default: all)")
     rep.add_argument("--out", default="results/reproduce", help="output folder")
     rep.add_argument("--horizon", type=float, default=1000.0, help="simulated time, s")
+    rep.add_argument(
+        "--path-duration", type=float, default=1000.0,
+        help="time to traverse the path, s (default 1000, the paper's: a shorter horizon runs "
+        "the first part of the paper's scenario)",
+    )  # fmt: skip
+    rep.add_argument(
+        "--seeds", type=int, default=DEFAULT_SEEDS,
+        help=f"draws of the wavelet network's a(0) (default {DEFAULT_SEEDS})",
+    )  # fmt: skip
     rep.add_argument("--step", type=float, default=0.01, help="RK4 step, s")
     rep.add_argument("--record-interval", type=float, default=0.05, help="sampling time, s")
-    rep.add_argument("--gains", help="gains.json from `jaxarm tune` (cases 2-5)")
+    rep.add_argument("--gains", help="gains.json from `jaxarm tune` (its controller only)")
     rep.add_argument("--no-figures", action="store_true", help="tables only")
     rep.set_defaults(run=_reproduce)
 
@@ -147,6 +175,10 @@ def main(argv=None) -> int:
         return args.run(args)
     except ValueError as err:  # bad input: say what, no traceback
         print(f"jaxarm {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # a path that cannot be read or written: name it
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"jaxarm {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"\njaxarm {args.command}: interrupted", file=sys.stderr)

@@ -19,11 +19,13 @@ import jax.numpy as jnp
 
 from . import _metrics
 from ._arm import Arm
+from ._budget import check_records
 from ._cases import Case
 from ._control import adaptive_rates, control_torque, surface
+from ._dtypes import check_dtypes
 from ._kinematics import inverse_kinematics, pose_matrix
 from ._metrics import Metrics, Records
-from ._path import TIME_LAWS, Reference
+from ._path import PAPER_DURATION, TIME_LAWS, Reference
 from ._plant import PlantTerms, acceleration, rk4_step
 from ._plant import plant_terms as autodiff_plant_terms
 from ._progress import ProgressChannel, progress_channel, report_progress
@@ -45,9 +47,9 @@ class SimConfig:
             light wrist is stiff; 0.01 s is stable and converged (see README).
         record_interval: sampling time of the records and metrics, s (paper: 0.05).
         time_law: "quintic" (C², at rest at both ends) or "linear".
-        path_duration: time to traverse the path, s; default: the horizon (the
-            paper). A shorter horizon with path_duration=1000 runs the first part
-            of the paper's scenario.
+        path_duration: time to traverse the path, s (default 1000, the paper's), so a
+            shorter horizon runs the first part of the paper's scenario; None: the
+            horizon (the whole path, faster).
         divergence_bound: a total position error above this (m) marks the run diverged.
         settle_tolerance: error (m) that defines the settling time after the onset.
         smooth: for gradient-based tuning: tanh everywhere in sat, a sigmoid edge on
@@ -65,7 +67,7 @@ class SimConfig:
     step: float = 0.01
     record_interval: float = 0.05
     time_law: str = "quintic"
-    path_duration: float | None = None
+    path_duration: float | None = PAPER_DURATION
     divergence_bound: float = 1.0
     settle_tolerance: float = 0.005
     smooth: bool = False
@@ -127,7 +129,7 @@ class LoopState(NamedTuple):
     Attributes:
         q, qd: (6,) joint angles and velocities.
         int_error: (6,) ∫ sig(θ_e)^α₁.
-        int_rate: (6,) ∫ sig(θ̇_e)^α₂.
+        int_rate: (6,) ∫ sig(θ̇_e)^α₂ (from θ_e(0) in the literal reading of case 2).
         int_surface: (6,) ∫ sig(s_c)^α₃.
         net: `Wavelet` estimates (Ŵ, â, b̂).
         delta: () δ̂_r.
@@ -213,7 +215,10 @@ class Rollout(NamedTuple):
 
 
 def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
-    """At rest at the initial point (plus the case's offset), estimates at their t = 0 values."""
+    """At rest at the initial point (plus the case's offset), estimates at their t = 0 values.
+
+    The surface integrals start at 0, except ∫sig(θ̇_e)^α₂ at θ_e(0) when
+    `case.literal_pid` (Eq. (36) as printed)."""
     dtype = arm.dtype
     start = inverse_kinematics(
         arm,
@@ -228,8 +233,9 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
         dilation=case.dilation0,
         translation=jnp.full((6, m), case.translation0, dtype),
     )
+    int_rate = zeros + case.literal_pid * (start.q - reference.q[0])  # + 0: never -0.0
     return LoopState(
-        start.q, zeros, zeros, zeros, zeros, net, jnp.zeros((), dtype), jnp.zeros(3, dtype)
+        start.q, zeros, zeros, int_rate, zeros, net, jnp.zeros((), dtype), jnp.zeros(3, dtype)
     )
 
 
@@ -261,6 +267,7 @@ def simulate(
     Returns:
         `Rollout`.
     """
+    check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
     dtype = arm.dtype
     h = jnp.asarray(config.step, dtype)
     smoothing = config.active_smoothing
@@ -373,10 +380,12 @@ def simulate_batch(
     Returns:
         `Rollout` with a leading batch axis on every array.
     """
+    check_dtypes(arm=arm, cases=cases, reference=reference, model_arm=model_arm)
     batch = jax.tree.leaves(cases)[0].shape[0]
     batch_arm = arm.dh.ndim == 3
     if batch_arm and arm.dh.shape[0] != batch:
         raise ValueError(f"{arm.dh.shape[0]} arms for {batch} cases")
+    check_records(config, batch)
     if progress is None:
         return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, None)
     with progress_channel(progress) as channel:

@@ -10,6 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._arm import Arm
+from ._budget import check_reference
+from ._dtypes import check_dtypes, float_dtype
 from ._kinematics import geometric_jacobian, inverse_kinematics, jacobian_dot_qdot, pose_matrix
 
 if TYPE_CHECKING:
@@ -108,7 +110,7 @@ def make_path(segments, dtype=None) -> Path:
             )
         ends.append(end)
         arcs.append(kind == "arc")
-    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
+    dtype = float_dtype(dtype)
     stack = lambda i: jnp.asarray(np.stack([r[i] for r in rows]), dtype)
     return Path(stack(0), stack(1), stack(2), jnp.asarray([r[3] for r in rows], dtype), tuple(arcs))
 
@@ -151,6 +153,7 @@ def time_law(t, horizon, kind: str = "quintic"):
 # The orientation the notes suggest: z6 along -x, x6 along +z, close to the
 # configuration (0, 33.15°, 26.61°, 0, 30.23°, 0) at the initial point.
 PAPER_ORIENTATION = ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))
+PAPER_DURATION = 1000.0  # s to traverse the path ABCDEFGHI (Section 4)
 PAPER_INITIAL_POSITION = (10.7105, 0.0, 0.7069)
 PAPER_INITIAL_GUESS_DEG = (0.0, 33.15, 26.61, 0.0, 30.23, 0.0)
 
@@ -319,6 +322,8 @@ def make_reference(
         ValueError: if the path leaves the workspace (IK residual too large).
     """
     path = paper_path(arm.dtype) if path is None else path
+    check_dtypes(arm=arm, path=path)
+    check_reference(config)
     n = 2 * config.num_records * config.substeps
     times = np.linspace(0.0, config.horizon, n + 1)
     guess = np.radians(np.asarray(initial_guess_deg, float))

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from ._cases import CASE_NAMES
+from ._cases import CASE_NAMES, SAME_CONTROLLER
 from ._metrics import METRIC_COLUMNS
 from ._store import write_csv, write_text
 from ._variants import Variants, run_values
@@ -116,6 +116,12 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         f"Varied: {varied}.",
         "Statistics are over the runs that did not diverge; diverged runs are only counted.",
     ]
+    if variants.gains is not None:
+        tuned = [c for c in config.controllers if c in SAME_CONTROLLER[variants.gains.controller]]
+        lines.append(
+            f"Tuned gains (for case {variants.gains.controller}) in case(s) "
+            f"{', '.join(map(str, tuned)) or 'none'}; the others run Table 2."
+        )
     for c in config.controllers:
         rows = [r for r in summary if r["controller"] == c]
         lines += [

@@ -6,20 +6,23 @@ killed run leaves either the old file or the new one, never half of one.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import glob
+import hashlib
 import io
 import json
 import os
 import sys
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 
 from ._metrics import Metrics
 
-MANIFEST_FORMAT = 1
+MANIFEST_FORMAT = 2  # 2: chunk size and jaxarm version in the manifest, sweep id in chunks
 
 
 def atomic_write(path: str, write: Callable) -> str:
@@ -97,19 +100,88 @@ def differences(a, b, path="") -> list[str]:
     return [] if a == b else [path]
 
 
-def open_folder(out_dir: str, manifest: dict) -> str:
-    """Creates `out_dir`, or checks that it holds this sweep; returns its chunk folder.
+def sweep_id(manifest: dict) -> str:
+    """A short hash of everything that decides a sweep's results (its manifest)."""
+    text = json.dumps(manifest, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@contextlib.contextmanager
+def folder_lock(out_dir: str) -> Iterator[None]:
+    """Holds an exclusive lock on `out_dir` (out_dir/.lock) for the `with` block.
+
+    The lock is `flock`ed on an open file, so the system releases it when the process
+    ends, however it ends: a lock file left behind by a killed run is never stale.
 
     Raises:
-        ValueError: if `out_dir` holds another sweep, or files but no manifest.
+        ValueError: if another process (or another call in this one) holds it.
+    """
+    path = os.path.join(out_dir, ".lock")
+    handle = open(path, "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        raise ValueError(
+            f"{out_dir} is in use by {holder}; wait for it to finish or give another --out"
+        ) from None
+    try:
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"jaxarm pid {os.getpid()}\n")
+        handle.flush()
+        yield
+    finally:
+        handle.close()  # releases the lock
+
+
+def _check_chunk(path: str, data, identity: str, runs: int) -> str | None:
+    """Why the chunk file cannot be used (None: it can)."""
+    if "sweep_id" not in data.files:
+        return "it carries no sweep id (another sweep's, or an older jaxarm's)"
+    if str(data["sweep_id"]) != identity:
+        return f"it belongs to sweep {data['sweep_id']}, not {identity}"
+    rows = data["rows"]
+    if rows.ndim != 1 or not len(rows) or not np.issubdtype(rows.dtype, np.integer):
+        return f"its rows have shape {rows.shape} and dtype {rows.dtype}"
+    if rows.min() < 0 or rows.max() >= runs or len(np.unique(rows)) != len(rows):
+        return f"its rows are out of range 0..{runs - 1} or repeated"
+    for field in Metrics._fields:
+        if data[field].shape != rows.shape:
+            return f"its {field} has shape {data[field].shape} for {len(rows)} rows"
+    return None
+
+
+def open_folder(out_dir: str, manifest: dict, runs: int) -> str:
+    """Creates `out_dir`, or checks that it holds this sweep; returns its chunk folder.
+
+    Chunk files that are not this sweep's (another sweep id, none, bad rows or
+    shapes, unreadable) are set aside as `*.npz.rejected` with a message, and their
+    runs are computed again. A folder whose manifest.json is gone is adopted when
+    every surviving chunk carries this sweep's id.
+
+    Args:
+        out_dir: the sweep folder.
+        manifest: what decides this sweep's results.
+        runs: how many runs the sweep has.
+
+    Raises:
+        ValueError: if `out_dir` holds another sweep, or files but no manifest and no
+            chunk of this sweep, or cannot be written.
     """
     path = os.path.join(out_dir, "manifest.json")
     chunk_dir = os.path.join(out_dir, "chunks")
     # a JSON round trip, so tuples and lists compare equal
     manifest = json.loads(json.dumps(manifest))
+    identity = sweep_id(manifest)
     if os.path.exists(path):
-        with open(path) as f:
-            old = json.load(f)
+        try:
+            with open(path) as f:
+                old = json.load(f)
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise ValueError(f"{path} is not a readable sweep manifest ({err})") from None
         diff = differences(old, manifest)
         if diff:
             raise ValueError(
@@ -117,23 +189,40 @@ def open_folder(out_dir: str, manifest: dict) -> str:
                 f"{', '.join(diff)}); give another --out, or delete the folder to start over"
             )
     else:
-        if os.path.isdir(out_dir) and os.listdir(out_dir):
-            raise ValueError(f"{out_dir} is not empty and holds no sweep manifest.json")
+        if os.path.isdir(out_dir) and set(os.listdir(out_dir)) - {".lock"}:
+            mine = [p for p in chunk_files(chunk_dir) if _chunk_id(p) == identity]
+            if not mine:
+                raise ValueError(
+                    f"{out_dir} is not empty and holds no manifest.json, nor any chunk of this "
+                    "sweep; give another --out, or delete the folder to start over"
+                )
+            print(f"sweep: {out_dir} lost its manifest.json; adopting its {len(mine)} chunk "
+                  "file(s) of this very sweep (same sweep id)", file=sys.stderr)  # fmt: skip
         os.makedirs(out_dir, exist_ok=True)
         write_text(path, json.dumps(manifest, indent=2))
     os.makedirs(chunk_dir, exist_ok=True)
     for stale in glob.glob(os.path.join(chunk_dir, ".tmp-*")):  # from a killed run
         os.remove(stale)
-    for path in chunk_files(chunk_dir):  # writes are atomic, but disks fill up
+    for chunk in chunk_files(chunk_dir):
         try:
-            with np.load(path) as data:
-                [data[key] for key in ("rows", *Metrics._fields)]
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as err:
-            print(
-                f"sweep: dropping unreadable {path} ({err}); its runs are redone", file=sys.stderr
-            )
-            os.remove(path)
+            with np.load(chunk) as data:
+                reason = _check_chunk(chunk, data, identity, runs)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as err:
+            reason = f"it is unreadable ({err})"  # writes are atomic, but disks fill up
+        if reason is not None:
+            print(f"sweep: setting aside {chunk}: {reason}; its runs are computed again",
+                  file=sys.stderr)  # fmt: skip
+            os.replace(chunk, chunk + ".rejected")
+    _owners(chunk_dir, runs)  # overlapping chunks: an error now, not after the runs
     return chunk_dir
+
+
+def _chunk_id(path: str) -> str | None:
+    try:
+        with np.load(path) as data:
+            return str(data["sweep_id"]) if "sweep_id" in data.files else None
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
 
 
 def chunk_files(chunk_dir: str) -> list[str]:
@@ -142,11 +231,7 @@ def chunk_files(chunk_dir: str) -> list[str]:
 
 def covered(chunk_dir: str, runs: int) -> np.ndarray:
     """(runs,) bool: which runs a chunk file holds."""
-    seen = np.zeros(runs, bool)
-    for path in chunk_files(chunk_dir):
-        with np.load(path) as data:
-            seen[data["rows"]] = True
-    return seen
+    return _owners(chunk_dir, runs)[0] >= 0
 
 
 def plan(done: np.ndarray, chunk: int) -> list[np.ndarray]:
@@ -160,26 +245,62 @@ def plan(done: np.ndarray, chunk: int) -> list[np.ndarray]:
     return out
 
 
-def write_chunk(chunk_dir: str, rows: np.ndarray, metrics: Metrics) -> str:
+def write_chunk(chunk_dir: str, rows: np.ndarray, metrics: Metrics, identity: str) -> str:
+    """The runs' metrics as chunks/runs-FIRST-LAST.npz, tagged with the sweep id."""
     path = os.path.join(chunk_dir, f"runs-{rows[0]:08d}-{rows[-1]:08d}.npz")
     arrays = {field: np.asarray(getattr(metrics, field)) for field in Metrics._fields}
-    return atomic_write(path, lambda f: np.savez(f, rows=rows, **arrays))
+    return atomic_write(
+        path, lambda f: np.savez(f, rows=rows, sweep_id=np.asarray(identity), **arrays)
+    )
 
 
-def load_chunks(chunk_dir: str, runs: int) -> dict[str, np.ndarray]:
-    """Metrics field -> (runs,) array, from the chunk files (each run exactly once)."""
-    out = {f: np.zeros(runs, bool if f == "diverged" else np.float64) for f in Metrics._fields}
+def _owners(chunk_dir: str, runs: int) -> tuple[np.ndarray, list[str]]:
+    """(runs,) index into the chunk files of the file holding each run (-1: none).
+
+    Raises:
+        ValueError: naming two files that hold the same run.
+    """
     owner = np.full(runs, -1)
     files = chunk_files(chunk_dir)
     for k, path in enumerate(files):
         with np.load(path) as data:
             rows = data["rows"]
-            if (owner[rows] >= 0).any():
-                other = files[owner[rows][owner[rows] >= 0][0]]
-                raise ValueError(f"{path} and {other} hold the same runs")
-            owner[rows] = k
-            for field in Metrics._fields:
-                out[field][rows] = data[field]
+        taken = owner[rows] >= 0
+        if taken.any():
+            other = files[owner[rows][taken][0]]
+            raise ValueError(f"{path} and {other} hold the same runs; delete one of them")
+        owner[rows] = k
+    return owner, files
+
+
+def load_chunks(chunk_dir: str, runs: int) -> dict[str, np.ndarray]:
+    """Metrics field -> (runs,) array, from the chunk files (each run exactly once)."""
+    owner, files = _owners(chunk_dir, runs)
     if (owner < 0).any():
         raise ValueError(f"{int((owner < 0).sum())} runs are missing from {chunk_dir}")
+    out = {f: np.zeros(runs, bool if f == "diverged" else np.float64) for f in Metrics._fields}
+    for path in files:
+        with np.load(path) as data:
+            for field in Metrics._fields:
+                out[field][data["rows"]] = data[field]
     return out
+
+
+def check_output_folder(out_dir: str) -> str:
+    """Creates `out_dir` if needed and proves it writable (a probe file, removed), so a
+    run never finishes only to fail at writing its results.
+
+    Raises:
+        ValueError: if `out_dir` is a file, lies under one, or cannot be written.
+    """
+    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
+        raise ValueError(f"--out {out_dir} is a file, not a folder")
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+        probe = os.path.join(out_dir, f".probe-{os.getpid()}")
+        with open(probe, "wb") as f:
+            f.write(b"")
+        os.remove(probe)
+    except OSError as err:
+        raise ValueError(f"cannot write to --out {out_dir}: {err.strerror or err}") from None
+    return out_dir

@@ -15,6 +15,7 @@ the PNG plots (`jaxarm._report`, `jaxarm._plots`).
 from __future__ import annotations
 
 import dataclasses
+import importlib.metadata
 import os
 import sys
 from typing import NamedTuple
@@ -22,6 +23,7 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
+from ._cases import TunedGains
 from ._chunks import run_chunk
 from ._closed_loop import simulate_batch
 from ._path import make_reference
@@ -35,10 +37,13 @@ from ._report import (
 )
 from ._store import (
     MANIFEST_FORMAT,
+    check_output_folder,
     covered,
+    folder_lock,
     load_chunks,
     open_folder,
     plan,
+    sweep_id,
     write_chunk,
     write_table_csv,
 )
@@ -69,7 +74,7 @@ def run_sweep(
     out_dir: str,
     *,
     seed: int = 0,
-    gains: dict | None = None,
+    gains: TunedGains | None = None,
     dtype=None,
     max_chunks: int | None = None,
     progress: bool = True,
@@ -87,7 +92,7 @@ def run_sweep(
         config: the sweep.
         out_dir: output folder (created; resumed if it holds this sweep).
         seed: non-negative integer; the variants are a function of (config, seed).
-        gains: Table 2 overrides for cases 2-5.
+        gains: gains tuned for one controller (`jaxarm.load_gains`), used by its runs only.
         dtype: float dtype (default: JAX's default float).
         max_chunks: stop after computing this many chunks (None: all); the
             results are written only once every run is done.
@@ -103,7 +108,18 @@ def run_sweep(
         ValueError: for a bad config or gains, or an `out_dir` holding another sweep.
     """
     variants = make_variants(config, seed, dtype=dtype, gains=gains)
-    chunk_dir = open_folder(out_dir, _manifest(variants))
+    manifest = _manifest(variants)
+    check_output_folder(out_dir)
+    with folder_lock(out_dir):
+        return _run_locked(variants, manifest, out_dir, max_chunks, progress, plots, devices,
+                           compiler_options)  # fmt: skip
+
+
+def _run_locked(variants, manifest, out_dir, max_chunks, progress, plots, devices,
+                compiler_options) -> SweepResult:  # fmt: skip
+    config = variants.config
+    chunk_dir = open_folder(out_dir, manifest, config.runs)
+    identity = sweep_id(manifest)
     devices = tuple(jax.devices() if devices is None else devices)
     done = covered(chunk_dir, config.runs)
     todo_chunks = plan(done, config.chunk)
@@ -131,7 +147,7 @@ def run_sweep(
                     devices=devices,
                     compiler_options=compiler_options,
                 )
-                write_chunk(chunk_dir, rows, metrics)
+                write_chunk(chunk_dir, rows, metrics, identity)
                 computed += len(rows)
                 bar.update(computed)
         finally:
@@ -151,13 +167,21 @@ def run_sweep(
 
 
 def _manifest(variants: Variants) -> dict:
+    """What decides the results: config, seed, gains, dtype, chunk size (a resumed sweep
+    with another chunk size would differ from an uninterrupted one in the last ulp)
+    and the jaxarm version."""
     return dict(
         format=MANIFEST_FORMAT,
+        version=importlib.metadata.version("jaxarm"),
+        chunk=variants.config.chunk,
         config=config_record(variants.config),
         seed=variants.seed,
         gains=None
         if variants.gains is None
-        else {k: np.asarray(v).tolist() for k, v in sorted(variants.gains.items())},
+        else dict(
+            controller=variants.gains.controller,
+            gains={k: np.asarray(v).tolist() for k, v in sorted(variants.gains.gains.items())},
+        ),
         dtype=str(variants.dtype),
     )
 

@@ -30,9 +30,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._budget import check_reference, check_sweep
 from ._cases import CASE_NAMES
 from ._closed_loop import SimConfig
 from ._params import PARAMS
+from ._path import PAPER_DURATION
 from ._validate import controllers as _controllers
 from ._validate import is_number as _is_number
 from ._validate import number as _number
@@ -87,7 +89,9 @@ SIM_KEYS = (
     "divergence_bound",
     "settle_tolerance",
 )
-SIM_DEFAULTS = dict(horizon=100.0, path_duration=1000.0)  # the first 100 s of the paper's run
+SIM_DEFAULTS = dict(
+    horizon=100.0, path_duration=PAPER_DURATION
+)  # the first 100 s of the paper's run
 DEFAULT_CHUNK = 64
 
 
@@ -244,6 +248,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
         if key != "time_law" and not _is_number(value):
             raise ValueError(f"sim.{key} must be a number, got {value!r}")
     sim_config = SimConfig(**{**SIM_DEFAULTS, **sim, "record": False})
+    check_reference(sim_config)
 
     params = {
         name_: parse_distribution(name_, spec, controllers)
@@ -256,6 +261,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
         variants = grid
     else:
         raise ValueError("sweep.variants is missing (it may be left out only for a grid)")
+    check_sweep(variants, variants * len(controllers), len(params))
     return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params)
 
 
@@ -276,6 +282,10 @@ def load_sweep_config(path: str) -> SweepConfig:
             data = tomllib.load(f)
     except FileNotFoundError:
         raise ValueError(f"no sweep config at {path!r}") from None
+    except IsADirectoryError:
+        raise ValueError(f"{path} is a folder, not a sweep config (a TOML file)") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{path}: cannot read it ({err})") from None
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: {err}") from None
     try:
@@ -290,6 +300,7 @@ def with_overrides(
     """The config with `--variants` / `--chunk` from the command line, checked."""
     if variants is not None:
         config = config._replace(variants=_positive_int("--variants", variants))
+        check_sweep(config.variants, config.runs, len(config.params))
     if chunk is not None:
         config = config._replace(chunk=_positive_int("--chunk", chunk))
     return config

@@ -20,11 +20,22 @@ import numpy as np
 import optax
 
 from ._arm import Arm
-from ._cases import GAIN_DOMAINS, Case, Gains
+from ._cases import (
+    GAIN_DOMAINS,
+    SAME_CONTROLLER,
+    Case,
+    Gains,
+    TunedGains,
+    gains_for,
+    make_gains,
+    paper_case,
+)
 from ._closed_loop import SimConfig, vmap_simulate
 from ._domain import EXPONENT
 from ._path import Reference
 from ._store import write_text
+from ._validate import controller
+from ._validate import number as number_
 
 TUNABLE_GAINS = (
     "c0", "c1", "c2", "c3", "alpha1", "alpha3", "phi", "k_r",
@@ -280,8 +291,48 @@ def save_gains(path: str, gains: Gains, controller: int, names) -> str:
     return write_text(path, json.dumps(record, indent=2))
 
 
-def load_gains(path: str) -> dict:
-    """Gains written by `jaxarm tune` (`gains.json`): a dict of Table 2 names."""
-    with open(path) as f:
-        data = json.load(f)
-    return data.get("gains", data)
+def load_gains(path: str) -> TunedGains:
+    """gains.json written by `jaxarm tune`: the controller and its Table 2 gains, checked.
+
+    Args:
+        path: the file.
+
+    Returns:
+        `TunedGains`.
+
+    Raises:
+        ValueError: naming the file and what is wrong (missing, not JSON, no
+            controller, a gain that is not a finite number or is out of its range).
+    """
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except FileNotFoundError:
+        raise ValueError(f"no gains file at {path!r}") from None
+    except IsADirectoryError:
+        raise ValueError(f"{path} is a folder, not a gains file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a readable JSON gains file ({err})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("gains"), dict):
+        raise ValueError(
+            f'{path}: a gains file is {{"controller": k, "gains": {{name: value}}}} '
+            f"(as `jaxarm tune` writes it), got {type(data).__name__}"
+        )
+    try:
+        number = controller(f"{path}: controller", data.get("controller"))
+        gains = {}
+        for name, value in data["gains"].items():
+            where = f"{path}: gains.{name}"
+            if name == "force_gain":
+                if not isinstance(value, list) or len(value) != 3:
+                    raise ValueError(f"{where} must be a list of 3 numbers, got {value!r}")
+                gains[name] = tuple(number_(f"{where}[{i}]", v) for i, v in enumerate(value))
+            else:
+                gains[name] = number_(where, value)
+        tuned = TunedGains(number, gains)
+        for case in SAME_CONTROLLER[number]:
+            make_gains(**{**paper_case(case).gains._asdict(), **gains_for(case, tuned)})
+    except ValueError as err:
+        message = str(err)
+        raise ValueError(message if message.startswith(path) else f"{path}: {message}") from None
+    return tuned

@@ -16,8 +16,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._arm import paper_arm
+from ._cases import CASE_NAMES, DEFINING_GAINS
 from ._closed_loop import SimConfig
-from ._path import make_reference
+from ._path import PAPER_DURATION, make_reference
 from ._sweep_config import load_sweep_config
 from ._tune import SCHEDULES, TUNABLE_GAINS, LossWeights, TuneProblem
 from ._validate import (
@@ -109,9 +110,22 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
     bad = [g for g in t["gains"] if g not in TUNABLE_GAINS]
     if bad:
         raise ValueError(f"tune.gains: cannot tune {bad}; tunable: {list(TUNABLE_GAINS)}")
+    if len(set(t["gains"])) != len(t["gains"]):
+        raise ValueError(f"tune.gains repeats a gain: {t['gains']}")
+    defining = [g for g in t["gains"] if g in DEFINING_GAINS.get(t["controller"], ())]
+    if defining:
+        raise ValueError(
+            f"tune.gains: {defining} define case {t['controller']} "
+            f"({CASE_NAMES[t['controller']]}); tuning them would make it another controller"
+        )
     if not isinstance(t["variants"], str) or not t["variants"]:
         raise ValueError("tune.variants must name a sweep config to draw variants from")
     t["variants"] = os.path.join(os.path.dirname(os.path.abspath(source)), t["variants"])
+    for key in ("horizon", "heldout_horizon"):  # the rollouts, checked now, not after training
+        try:
+            SimConfig(horizon=t[key], path_duration=PAPER_DURATION)
+        except ValueError as err:
+            raise ValueError(f"tune.{key}: {err}") from None
     weights = LossWeights(**{k: non_negative_number(f"loss.{k}", v) for k, v in loss.items()})
     return TuneConfig(**{**t, "gains": tuple(t["gains"]), "weights": weights})
 
@@ -136,7 +150,7 @@ def load_tune_config(path: str) -> TuneConfig:
 def tuning_config(horizon: float) -> SimConfig:
     """The rollout tuning trains on: the first `horizon` s of the paper's 1000 s scenario,
     smoothed laws and metrics, no records."""
-    return SimConfig(horizon=horizon, path_duration=1000.0, record=False, smooth=True)
+    return SimConfig(horizon=horizon, path_duration=PAPER_DURATION, record=False, smooth=True)
 
 
 def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:

@@ -26,7 +26,7 @@ def compare_gains(problem: TuneProblem, gain_sets: dict, horizon: float) -> dict
     Returns:
         label -> `Metrics` field -> (variants,) NumPy array.
     """
-    config = SimConfig(horizon=horizon, path_duration=1000.0, record=False)
+    config = SimConfig(horizon=horizon, record=False)  # path over the paper's 1000 s
     reference = make_reference(paper_arm(), config)
     cases = problem.cases
     rows = {}

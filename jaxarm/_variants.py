@@ -8,11 +8,11 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ._arm import Arm, paper_arm
-from ._cases import Case, paper_cases
+from ._cases import Case, TunedGains, paper_cases
+from ._dtypes import float_dtype
 from ._params import apply, own_values
 from ._sweep_config import SweepConfig, sample_variants
 
@@ -26,7 +26,7 @@ class Variants(NamedTuple):
         samples: parameter name -> (variants,) drawn values.
         base: the controllers' paper cases stacked on a leading axis (NumPy leaves).
         arm: the nominal arm (the controller's, and the plant's unless the plant varies).
-        gains: Table 2 overrides given to cases 2-5 (or None).
+        gains: the tuned gains its controller runs with (or None: Table 2).
     """
 
     config: SweepConfig
@@ -34,7 +34,7 @@ class Variants(NamedTuple):
     samples: dict[str, np.ndarray]
     base: Case
     arm: Arm
-    gains: dict | None
+    gains: TunedGains | None
 
     @property
     def dtype(self):
@@ -62,7 +62,7 @@ class VariantBatch(NamedTuple):
 
 
 def make_variants(
-    config: SweepConfig, seed: int = 0, *, dtype=None, gains: dict | None = None
+    config: SweepConfig, seed: int = 0, *, dtype=None, gains: TunedGains | None = None
 ) -> Variants:
     """Draws the variants of `config` (checking every drawn value) and the base cases.
 
@@ -70,7 +70,8 @@ def make_variants(
         config: the sweep.
         seed: non-negative integer.
         dtype: float dtype of the runs (default: JAX's default float).
-        gains: Table 2 overrides for cases 2-5 (e.g. from `jaxarm tune`).
+        gains: gains tuned for one controller (`jaxarm.load_gains`); only that
+            controller's runs use them.
 
     Returns:
         `Variants`.
@@ -78,7 +79,11 @@ def make_variants(
     Raises:
         ValueError: for a drawn value outside its domain or a bad gain.
     """
-    dtype = jnp.dtype(dtype or jnp.zeros(()).dtype)
+    if gains is not None and not isinstance(gains, TunedGains):
+        raise ValueError(
+            f"gains must be a TunedGains(controller, gains) (see jaxarm.load_gains), got {gains!r}"
+        )
+    dtype = float_dtype(dtype)
     samples = sample_variants(config, seed)
     cases = paper_cases(config.controllers, gains, dtype=dtype)
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)

@@ -32,7 +32,7 @@ def test_bad_input_is_refused_before_compiling(make, named):
 def test_path_outside_the_workspace_is_refused(arm):
     far = ja.make_path([("line", (10.72, 0, 1), (30.0, 0, 1))])
     with pytest.raises(ValueError, match="leaves the workspace"):
-        ja.make_reference(arm, ja.SimConfig(horizon=10.0), far)
+        ja.make_reference(arm, ja.SimConfig(horizon=10.0, path_duration=None), far)
 
 
 def test_path_checks_continuity():
@@ -104,8 +104,8 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
         ja.simulate_batch(arm, cases, reference, config, progress="bar")
 
 
-def test_unstack_inverts_stack_and_tuned_gains_skip_law_13():
-    cases = ja.paper_cases([1, 4], {"k_r": 20.0})
+def test_unstack_inverts_stack_and_tuned_gains_reach_their_controller_only():
+    cases = ja.paper_cases([1, 4], ja.TunedGains(4, {"k_r": 20.0}))
     assert float(cases[0].gains.k_r) == 0.0 and float(cases[1].gains.k_r) == 20.0
     for one, back in zip(cases, ja.unstack(ja.stack(cases)), strict=True):
         tree_allclose(back, one, rtol=0)

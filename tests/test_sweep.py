@@ -220,6 +220,7 @@ def test_interrupted_sweep_resumes_to_the_same_rows(baseline, tmp_path, monkeypa
     assert sorted(os.listdir(tmp_path / "chunks")) == [
         "runs-00000000-00000003.npz",
         "runs-00000004-00000007.npz",
+        "runs-00000004-00000007.npz.rejected",  # the unreadable one, set aside
     ]
     assert csv_text(tmp_path) == csv_text(out)  # row for row, digit for digit
     again = ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False)
@@ -326,7 +327,7 @@ def test_impossible_draws_and_bad_gains_are_refused_before_compiling(tmp_path):
         ja.run_sweep(parse(text), str(tmp_path / "a"), progress=False)
     ok = parse("[sweep]\ncontrollers = [1, 4]\nvariants = 2\n")
     with pytest.raises(ValueError, match="unknown gain"):
-        ja.run_sweep(ok, str(tmp_path / "b"), gains={"kr": 3.0}, progress=False)
+        ja.run_sweep(ok, str(tmp_path / "b"), gains=ja.TunedGains(4, {"kr": 3.0}), progress=False)
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "notes.txt").write_text("mine")
     with pytest.raises(ValueError, match="not empty"):

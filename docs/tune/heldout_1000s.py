@@ -14,18 +14,18 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 
-from jaxarm import _reproduce, _tune_cli  # noqa: E402
+import jaxarm as ja  # noqa: E402
 
 TUNING_SECONDS = 588.0  # wall time of the tuning run that wrote gains.json (docs/tune/log.txt)
 
-tc = _tune_cli.load_tune_config("sweeps/tune.toml")
-arms, held, model_arm = _tune_cli.variant_set(tc, tc.heldout_variants, tc.heldout_seed_offset)
-start = jax.tree.map(lambda x: x[0], held.gains)
-tuned_values = _reproduce.load_gains("docs/tune/gains.json")
+tc = ja.load_tune_config("sweeps/tune.toml")
+held = ja.tuning_problem(tc, tc.heldout_variants, tc.heldout_seed_offset, ja.tuning_config(1.0))
+start = jax.tree.map(lambda x: x[0], held.cases.gains)
+tuned_values = ja.load_gains("docs/tune/gains.json").gains
 tuned = start._replace(**{k: jnp.asarray(v) for k, v in tuned_values.items()})
 tic = time.perf_counter()
-rows = _tune_cli.compare(arms, held, model_arm, {"Table 2": start, "tuned": tuned}, 1000.0)
-text = _tune_cli.report(rows, tc._replace(heldout_horizon=1000.0), tuned, start, TUNING_SECONDS)
+rows = ja.compare_gains(held, {"Table 2": start, "tuned": tuned}, 1000.0)
+text = ja.tune_report(rows, tc._replace(heldout_horizon=1000.0), tuned, start, TUNING_SECONDS)
 with open("docs/tune/heldout_1000s.md", "w") as f:
     f.write(text)
 print(text, f"\n{time.perf_counter() - tic:.0f} s")

@@ -1,0 +1,210 @@
+"""Trustworthy runs: bad input refused up front in one line, outputs checked before the run,
+gains files scoped to their controller, sweep folders that cannot be corrupted.
+
+Almost nothing here compiles: every refusal must come before the simulation.
+"""
+
+import json
+import math
+import os
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxarm as ja
+from jaxarm import _store
+from jaxarm._cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
+SHIPPED_GAINS = os.path.join(ROOT, "docs", "tune", "gains.json")
+
+
+def run_cli(argv, capsys) -> tuple[int, str]:
+    code = main(argv)
+    return code, capsys.readouterr().err
+
+
+def assert_one_line_error(code, err, command):
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"jaxarm {command}: error: "), err
+    assert "Traceback" not in err
+
+
+# -- 1. a gains file changes its own controller, and nothing that defines another ----------
+
+
+def test_shipped_gains_reach_cases_4_and_5_only():
+    tuned = ja.load_gains(SHIPPED_GAINS)
+    assert tuned.controller == 4
+    with_file = ja.paper_cases([1, 2, 3, 4, 5], tuned)
+    for number, case in zip((1, 2, 3), with_file, strict=False):
+        for a, b in zip(case.gains, ja.paper_case(number).gains, strict=True):
+            np.testing.assert_array_equal(a, b)  # bit-identical to Table 2
+    for case in with_file[3:]:
+        assert float(case.gains.c1) == pytest.approx(tuned.gains["c1"])
+        assert float(case.gains.c1) != float(ja.paper_case(4).gains.c1)
+
+
+def test_gains_files_cannot_redefine_a_comparison_controller(tmp_path):
+    path = tmp_path / "gains.json"
+    path.write_text(json.dumps({"controller": 2, "gains": {"alpha1": 0.93, "c1": 10.0}}))
+    with pytest.raises(ValueError, match="alpha1 = 1 defines case 2"):
+        ja.load_gains(str(path))
+    path.write_text(json.dumps({"controller": 1, "gains": {"eps_r": 8.0, "k_r": 0.0}}))
+    law13 = ja.load_gains(str(path))
+    cases = ja.paper_cases([1, 4], law13)
+    assert float(cases[0].gains.eps_r) == 8.0  # its own controller
+    np.testing.assert_array_equal(cases[1].gains.eps_r, ja.paper_case(4).gains.eps_r)
+    np.testing.assert_array_equal(cases[1].gains.k_r, ja.paper_case(4).gains.k_r)
+
+
+# -- 2, 6, 8. refused in one line, before anything runs or is written -----------------------
+
+
+@pytest.mark.parametrize(
+    ("gains", "named"),
+    [
+        (None, "no gains file"),
+        ([1, 2], "got list"),
+        ({"controller": 4, "gains": {"k_r": [30, 31]}}, "gains.k_r must be a finite number"),
+        ({"controller": 4, "gains": {"c1": "9"}}, "gains.c1 must be a finite number"),
+        ({"gains": {"c1": 9.0}}, "controller"),
+        ({"controller": 4, "gains": {"force_gain": [0.1, 0.2]}}, "force_gain must be a list of 3"),
+        ("{not json", "not a readable JSON"),
+    ],
+)
+def test_bad_gains_files_are_one_line_errors(tmp_path, capsys, gains, named):
+    path = tmp_path / "gains.json"
+    if gains is not None:
+        path.write_text(gains if isinstance(gains, str) else json.dumps(gains))
+    out = tmp_path / "out"
+    code, err = run_cli(["reproduce", "--gains", str(path), "--out", str(out)], capsys)
+    assert_one_line_error(code, err, "reproduce")
+    assert named in err and str(path) in err
+    assert not out.exists()  # the refused run created nothing
+
+
+def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    cases = [
+        (["reproduce", "--out", str(a_file)], "reproduce", "is a file"),
+        (["sweep", SMOKE, "--out", str(a_file / "below")], "sweep", "cannot write"),
+        (["sweep", str(tmp_path), "--out", str(tmp_path / "o")], "sweep", "is a folder"),
+        (["export-urdf", str(tmp_path / "no" / "a.urdf")], "export-urdf", "No such file"),
+        (["sweep", SMOKE, "--variants", "1000000000", "--out", str(tmp_path / "o")], "sweep",
+         "lower --variants"),
+        (["reproduce", "--horizon", "1e9", "--out", str(tmp_path / "o")], "reproduce",
+         "lower the horizon"),
+        (["reproduce", "--step", "1e-7", "--out", str(tmp_path / "o")], "reproduce",
+         "raise the step"),
+        (["reproduce", "--seeds", "0", "--out", str(tmp_path / "o")], "reproduce", "--seeds"),
+    ]  # fmt: skip
+    for argv, command, named in cases:
+        code, err = run_cli(argv, capsys)
+        assert_one_line_error(code, err, command)
+        assert named in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_tune_checks_its_output_and_config_before_training(tmp_path, capsys):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    tune_toml = os.path.join(ROOT, "sweeps", "tune.toml")
+    code, err = run_cli(["tune", tune_toml, "--out", str(a_file)], capsys)
+    assert_one_line_error(code, err, "tune")
+    base = {"variants": "tune_variants.toml"}
+    bad = [
+        ({"learning_rate": math.inf}, "tune.learning_rate"),
+        ({"gains": []}, "tune.gains"),
+        ({"gains": ["c1", "c1"]}, "repeats"),
+        ({"controller": 2, "gains": ["alpha1"]}, "define case 2"),
+        ({"heldout_horizon": 1000.03}, "tune.heldout_horizon"),
+        ({"heldout_seed_offset": -1}, "heldout_seed_offset"),
+        ({"speed": 3}, "tune.'speed'"),
+    ]
+    for table, named in bad:
+        with pytest.raises(ValueError, match=named):
+            ja.parse_tune_config({"tune": {**base, **table}}, tune_toml)
+    with pytest.raises(ValueError, match="loss.peak_torque"):
+        ja.parse_tune_config({"tune": base, "loss": {"peak_torque": math.nan}}, tune_toml)
+
+
+# -- 4, 5. a sweep folder holds one sweep's chunks, written by one process -----------------
+
+
+def test_foreign_bad_and_overlapping_chunks_are_set_aside_or_refused(tmp_path, capsys):
+    folder = str(tmp_path / "sweep")
+    manifest = {"config": {"variants": 2}, "seed": 0}
+    identity = _store.sweep_id(manifest)
+    chunks = _store.open_folder(folder, manifest, runs=8)
+    zeros = ja.Metrics(*(np.zeros(4) for _ in ja.Metrics._fields))
+    _store.write_chunk(chunks, np.arange(4), zeros, identity)  # ours
+    _store.write_chunk(chunks, np.arange(4, 8), zeros, "0123456789abcdef")  # another sweep's
+    np.savez(os.path.join(chunks, "runs-00000009-00000010.npz"), rows=np.array([9, 10]),
+             sweep_id=identity, **{f: np.zeros(2) for f in ja.Metrics._fields})  # fmt: skip
+    _store.open_folder(folder, manifest, runs=8)
+    err = capsys.readouterr().err
+    assert "belongs to sweep 0123456789abcdef" in err and "out of range" in err
+    assert [os.path.basename(p) for p in _store.chunk_files(chunks)] == [
+        "runs-00000000-00000003.npz"
+    ]
+    assert _store.covered(chunks, 8).tolist() == [True] * 4 + [False] * 4
+    # the same runs in two files: an error naming both, before any run
+    _store.write_chunk(chunks, np.arange(2, 6), ja.Metrics(*(np.zeros(4),) * 10), identity)
+    with pytest.raises(ValueError, match="hold the same runs"):
+        _store.open_folder(folder, manifest, runs=8)
+    os.remove(os.path.join(chunks, "runs-00000002-00000005.npz"))
+    # a lost manifest: the chunks of this very sweep are adopted, a foreign one is not
+    os.remove(os.path.join(folder, "manifest.json"))
+    _store.open_folder(folder, manifest, runs=8)
+    assert "adopting its 1 chunk file" in capsys.readouterr().err
+    os.remove(os.path.join(folder, "manifest.json"))
+    with pytest.raises(ValueError, match="no manifest.json, nor any chunk of this sweep"):
+        _store.open_folder(folder, {**manifest, "seed": 1}, runs=8)
+
+
+def test_a_second_writer_and_another_chunk_size_are_refused(tmp_path):
+    config = ja.load_sweep_config(SMOKE)
+    folder = tmp_path / "sweep"
+    folder.mkdir()
+    with _store.folder_lock(str(folder)):
+        with pytest.raises(ValueError, match="is in use by jaxarm pid"):
+            ja.run_sweep(config, str(folder), progress=False)
+    # after the first writer is gone the folder opens again; a resumed sweep with another
+    # chunk size would differ from an uninterrupted one, so it is refused
+    ja.run_sweep(config, str(folder), progress=False, max_chunks=0)
+    with pytest.raises(ValueError, match="differs in: chunk"):
+        ja.run_sweep(config._replace(chunk=4), str(folder), progress=False, max_chunks=0)
+
+
+# -- 9. the Python API names what is wrong --------------------------------------------------
+
+
+def test_the_python_api_refuses_mixed_dtypes_and_malformed_fields(arm):
+    config = ja.SimConfig(horizon=1.0)
+    reference = ja.make_reference(arm, config)
+    with pytest.raises(ValueError, match="arm: float64, case: float32"):
+        ja.simulate(arm, ja.paper_case(4, dtype=jnp.float32), reference, config)
+    with pytest.raises(ValueError, match="mixed float dtypes"):
+        ja.simulate_batch(arm, ja.stack([ja.paper_case(4, dtype=jnp.float32)]), reference, config)
+    with pytest.raises(ValueError, match="path: float32"):
+        ja.make_reference(arm, config, ja.paper_path(jnp.float32))
+    links = np.asarray(arm.cylinder_link)
+    bad = [
+        (lambda: arm.replace(cylinder_link=links + 0.7), "cylinder_link"),
+        (lambda: arm.replace(quadrature_points=2.7), "quadrature_points"),
+        (lambda: arm.replace(dh=np.asarray(arm.dh) + 0j), "Arm.dh must be real"),
+        (lambda: arm.replace(dh=np.asarray(arm.dh).astype(str)), "Arm.dh must be real"),
+        (lambda: ja.paper_arm(dtype=jnp.float16), "float32 or float64"),
+        (lambda: ja.paper_arm(dtype=jnp.int32), "float32 or float64"),
+        (lambda: ja.paper_case(True), "unknown case"),
+        (lambda: ja.paper_case(4, k_r=[30.0, 31.0]), "k_r must be a scalar"),
+        (lambda: ja.make_variants(ja.load_sweep_config(SMOKE), gains={"c1": 9.0}), "TunedGains"),
+    ]
+    for make, named in bad:
+        with pytest.raises(ValueError, match=named):
+            make()

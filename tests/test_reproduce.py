@@ -1,0 +1,71 @@
+"""`jaxarm reproduce` reports honestly: the paper's path at any horizon, case 2 under both
+readings, Table 3 with its seed spread, divergence flagged and in the exit code."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxarm as ja
+from jaxarm._cli import main
+
+
+def test_a_short_horizon_runs_the_first_part_of_the_papers_path(arm):
+    short = ja.make_reference(arm, ja.SimConfig(horizon=20.0))
+    longer = ja.make_reference(arm, ja.SimConfig(horizon=40.0))
+    assert ja.SimConfig().path_duration == ja.SimConfig(horizon=20.0).path_duration == 1000.0
+    n = short.time.shape[0]
+    np.testing.assert_array_equal(short.time, longer.time[:n])
+    np.testing.assert_allclose(short.position, longer.position[:n], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(short.q, longer.q[:n], rtol=0, atol=1e-9)
+    squeezed = ja.make_reference(arm, ja.SimConfig(horizon=20.0, path_duration=None))
+    assert np.abs(np.asarray(squeezed.position[-1] - short.position[-1])).max() > 1.0
+
+
+@pytest.mark.parametrize("reading", ["integral", "literal"])
+def test_case_2_surface_readings_at_t_0(arm, reading):
+    # s = θ̇_e + C₁∫θ_e + C₂(∫θ̇_e or θ_e) − f_s with f_s(0) = θ̇_e(0) + c₀θ_e(0), at rest:
+    # s(0) = −c₀θ_e(0) (integral reading) or (C₂ − c₀)θ_e(0) (Eq. (36) as printed).
+    reference = ja.make_reference(arm, ja.SimConfig(horizon=1.0))
+    case = ja.paper_case(2, pid_surface=reading)
+    case = case._replace(initial_offset=jnp.asarray([0.03, -0.02, 0.01]))
+    state = ja.initial_state(arm, case, reference)
+    error0 = state.q - reference.q[0]
+    assert float(jnp.abs(error0).min()) > 1e-4  # every joint starts off the path
+    g = case.gains
+    fs0 = state.qd - reference.qd[0] + g.c0 * error0
+    desired = (reference.q[0], reference.qd[0], reference.qdd[0])
+    s0 = ja.surface(case, None, state, 0.0, desired, fs0).s
+    expected = (g.c2 - g.c0) * error0 if reading == "literal" else -g.c0 * error0
+    np.testing.assert_allclose(s0, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_literal_reading_is_case_2s_only():
+    with pytest.raises(ValueError, match="case 2"):
+        ja.paper_case(4, pid_surface="literal")
+    with pytest.raises(ValueError, match="pid_surface"):
+        ja.paper_case(2, pid_surface="printed")
+
+
+@pytest.mark.slow
+def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path, capsys):
+    out = tmp_path / "rep"
+    (out).mkdir()
+    (out / "case3_force.png").write_bytes(b"an earlier run's figure")
+    (out / "notes.txt").write_text("mine")
+    # RK4 at 0.05 s is past the stability limit: case 4 diverges, case 2 too; 1 s is enough.
+    code = main(["reproduce", "--cases", "2,4", "--horizon", "1", "--step", "0.05",
+                 "--seeds", "2", "--no-figures", "--out", str(out)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 3 and "diverged" in err and "Traceback" not in err
+    assert not (out / "case3_force.png").exists()  # no stale results beside the new ones
+    assert (out / "notes.txt").read_text() == "mine"  # and nothing else touched
+    lines = (out / "table3.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    rows = {
+        line.split(",")[0]: dict(zip(header, line.split(","), strict=True)) for line in lines[1:]
+    }
+    assert set(rows) == {"2", "2-literal", "4"}
+    assert rows["4"]["diverged"] == "1" and rows["4"]["seeds"] == "2"
+    findings = (out / "findings.md").read_text()
+    assert "not evaluated: case 4 diverged at t = " in findings
+    assert "nan" not in findings
