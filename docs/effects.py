@@ -39,7 +39,7 @@ base = rows["sampled every 0.05 s (default)"]
 lines = [
     "# Effect of unstated choices on case 4 over 1000 s (float64, RK4 at 0.01 s)",
     "",
-    "| run | " + " | ".join(f.upper().replace("_", "_") for f in FIELDS) + " | E_t change |",
+    "| run | " + " | ".join(f"E_{f[2:]}" for f in FIELDS) + " | E_t change |",
     "|---|" + "---|" * (len(FIELDS) + 1),
 ]
 for label, m in rows.items():

@@ -42,6 +42,8 @@ from ._control import adaptive_rates as adaptive_rates
 from ._control import control_torque as control_torque
 from ._control import surface as surface
 from ._domain import Domain as Domain
+from ._draws import Distribution as Distribution
+from ._draws import sample_variants as sample_variants
 from ._dynamics import LinkInertia as LinkInertia
 from ._dynamics import christoffel_product as christoffel_product
 from ._dynamics import link_inertia as link_inertia
@@ -78,7 +80,6 @@ from ._plots import case_figures as case_figures  # imports matplotlib (Agg)
 from ._progress import Progress as Progress
 from ._progress import ProgressChannel as ProgressChannel
 from ._progress import progress_channel as progress_channel
-from ._recursive import SpatialArm as SpatialArm
 from ._recursive import added_mass_matrix as added_mass_matrix
 from ._recursive import added_mass_velocity_torque as added_mass_velocity_torque
 from ._recursive import buoyancy_torque as buoyancy_torque
@@ -90,7 +91,6 @@ from ._recursive import gravity as gravity
 from ._recursive import hydrodynamic_torque as hydrodynamic_torque
 from ._recursive import mass_matrix as mass_matrix
 from ._recursive import plant_terms as plant_terms
-from ._recursive import spatial_arm as spatial_arm
 from ._recursive import spatial_plant_terms as spatial_plant_terms
 from ._report import results_table as results_table
 from ._report import summarize as summarize
@@ -103,14 +103,14 @@ from ._reproduce import run_cases as run_cases
 from ._reproduce import table_rows as table_rows
 from ._reproduce import write_tables as write_tables
 from ._smooth import Smoothing as Smoothing
+from ._spatial_arm import SpatialArm as SpatialArm
+from ._spatial_arm import spatial_arm as spatial_arm
 from ._store import read_variants_csv as read_variants_csv
 from ._sweep import SweepResult as SweepResult
 from ._sweep import run_sweep as run_sweep
-from ._sweep_config import Distribution as Distribution
 from ._sweep_config import SweepConfig as SweepConfig
 from ._sweep_config import load_sweep_config as load_sweep_config
 from ._sweep_config import parse_sweep_config as parse_sweep_config
-from ._sweep_config import sample_variants as sample_variants
 from ._sweep_config import with_overrides as with_overrides
 from ._tune import TUNABLE_GAINS as TUNABLE_GAINS
 from ._tune import LossScale as LossScale

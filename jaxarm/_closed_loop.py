@@ -29,8 +29,9 @@ from ._path import PAPER_DURATION, TIME_LAWS, Reference
 from ._plant import PlantTerms, acceleration, rk4_step
 from ._plant import plant_terms as autodiff_plant_terms
 from ._progress import ProgressChannel, progress_channel, report_progress
-from ._recursive import spatial_arm, spatial_plant_terms
+from ._recursive import spatial_plant_terms
 from ._smooth import Smoothing
+from ._spatial_arm import spatial_arm
 from ._wavelet import Wavelet
 
 DYNAMICS = ("recursive", "autodiff")

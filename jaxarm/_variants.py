@@ -12,9 +12,10 @@ import numpy as np
 
 from ._arm import Arm, paper_arm
 from ._cases import Case, TunedGains, paper_cases
+from ._draws import sample_variants
 from ._dtypes import float_dtype
 from ._params import apply, own_values
-from ._sweep_config import SweepConfig, sample_variants
+from ._sweep_config import SweepConfig
 
 
 class Variants(NamedTuple):
