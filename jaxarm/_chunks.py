@@ -15,6 +15,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ._closed_loop import SimConfig, vmap_simulate
+from ._distributed import gather
 from ._metrics import Metrics
 from ._path import Reference
 from ._variants import Variants, variant_batch
@@ -56,8 +57,9 @@ class PreparedChunk(NamedTuple):
     count: int
 
     def run(self) -> Metrics:
-        """Runs the chunk; `Metrics` of the requested runs as NumPy arrays."""
-        return jax.tree.map(lambda x: np.asarray(x)[: self.count], self.fn(*self.args))
+        """Runs the chunk; `Metrics` of the requested runs as NumPy arrays (on every
+        process of a multi-process run)."""
+        return jax.tree.map(lambda x: x[: self.count], gather(self.fn(*self.args)))
 
 
 def prepare_chunk(
@@ -96,13 +98,24 @@ def prepare_chunk(
     fn, mesh = _runner(variants.config.sim, plant_varies, devices, options)
     split, whole = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
     args = [
-        jax.device_put(batch.arm, split if plant_varies else whole),
-        jax.device_put(batch.cases, split),
-        jax.device_put(reference, whole),
+        _place(batch.arm, split if plant_varies else whole),
+        _place(batch.cases, split),
+        _place(reference, whole),
     ]
     if plant_varies:
-        args.append(jax.device_put(batch.model_arm, whole))
+        args.append(_place(batch.model_arm, whole))
     return PreparedChunk(fn, tuple(args), n)
+
+
+def _place(tree, sharding: NamedSharding):
+    """Every leaf as a global array with `sharding`, each process supplying only the
+    shards of its own devices (in one process: `jax.device_put`)."""
+
+    def one(x):
+        x = np.asarray(x)
+        return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
+
+    return jax.tree.map(one, tree)
 
 
 def run_chunk(variants: Variants, rows, reference: Reference, **options) -> Metrics:

@@ -62,11 +62,35 @@ def _export_urdf(args) -> int:
     return 0
 
 
+def _join_processes(args) -> None:
+    """`--coordinator/--num-processes/--process-id` (all three) or `--distributed` (JAX
+    reads its environment, SLURM or Open MPI): join the other processes first."""
+    from ._distributed import initialize
+    from ._validate import non_negative_int, positive_int
+
+    given = [args.coordinator is not None, args.num_processes is not None,
+             args.process_id is not None]  # fmt: skip
+    if any(given) and not all(given):
+        raise ValueError("--coordinator, --num-processes and --process-id go together")
+    if all(given):
+        count = positive_int("--num-processes", args.num_processes)
+        index = non_negative_int("--process-id", args.process_id)
+        if index >= count:
+            raise ValueError(f"--process-id {index} must be below --num-processes {count}")
+        initialize(args.coordinator, count, index, args.coordinator_timeout)
+    elif args.distributed:
+        initialize(timeout=args.coordinator_timeout)
+
+
 def _sweep(args) -> int:
-    """`jaxarm sweep CONFIG [--variants N] [--seed S] [--out DIR] [--chunk K] [--gains G]`."""
+    """`jaxarm sweep CONFIG [--variants N] [--seed S] [--out DIR] [--chunk K] [--gains G]`
+    `[--coordinator HOST:PORT --num-processes P --process-id I | --distributed]`."""
+    from ._distributed import is_main
     from ._sweep import run_sweep
     from ._sweep_config import load_sweep_config, with_overrides
     from ._tune import load_gains
+
+    _join_processes(args)  # before any JAX work
 
     config = with_overrides(
         load_sweep_config(args.config), variants=args.variants, chunk=args.chunk
@@ -74,6 +98,8 @@ def _sweep(args) -> int:
     gains = load_gains(args.gains) if args.gains else None
     start = time.perf_counter()
     result = run_sweep(config, args.out, seed=args.seed, gains=gains)
+    if not is_main():
+        return 0  # process 0 reports
     with open(os.path.join(args.out, "summary.md")) as f:
         print(f.read())
     print(
@@ -157,6 +183,21 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", default="results/sweep")
     sw.add_argument("--chunk", type=int, help="variants per compiled batch (overrides the config)")
     sw.add_argument("--gains", help="gains.json from `jaxarm tune`")
+    several = sw.add_argument_group(
+        "several processes (run the same command on each; process 0 writes the folder)"
+    )
+    several.add_argument("--coordinator", help="HOST:PORT of process 0's coordinator")
+    several.add_argument("--num-processes", type=int, help="how many processes take part")
+    several.add_argument("--process-id", type=int, help="this process, 0 .. P-1")
+    several.add_argument(
+        "--distributed", action="store_true",
+        help="join as jax.distributed.initialize() finds out itself (JAX_COORDINATOR_ADDRESS, "
+        "JAX_NUM_PROCESSES, JAX_PROCESS_ID; SLURM; Open MPI)",
+    )  # fmt: skip
+    several.add_argument(
+        "--coordinator-timeout", type=int, default=120,
+        help="seconds to wait for every process to join (default 120)",
+    )  # fmt: skip
     sw.set_defaults(run=_sweep)
 
     tu = sub.add_parser("tune", help="tune gains by gradient through the rollout")

@@ -14,6 +14,7 @@ the PNG plots (`jaxarm._report`, `jaxarm._plots`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib.metadata
 import os
@@ -26,6 +27,7 @@ import numpy as np
 from ._cases import TunedGains
 from ._chunks import run_chunk
 from ._closed_loop import simulate_batch
+from ._distributed import barrier, check_same, from_main, is_main, several
 from ._path import make_reference
 from ._progress import Progress
 from ._report import (
@@ -109,29 +111,50 @@ def run_sweep(
     """
     variants = make_variants(config, seed, dtype=dtype, gains=gains)
     manifest = _manifest(variants)
-    check_output_folder(out_dir)
-    with folder_lock(out_dir):
-        return _run_locked(variants, manifest, out_dir, max_chunks, progress, plots, devices,
-                           compiler_options)  # fmt: skip
-
-
-def _run_locked(variants, manifest, out_dir, max_chunks, progress, plots, devices,
-                compiler_options) -> SweepResult:  # fmt: skip
-    config = variants.config
-    chunk_dir = open_folder(out_dir, manifest, config.runs)
     identity = sweep_id(manifest)
+    check_same(identity, "config, seed, gains, dtype or chunk size")
+    with contextlib.ExitStack() as stack:
+        done = _open_on_main(stack, out_dir, manifest, config.runs)
+        return _run(variants, identity, done, out_dir, max_chunks, progress, plots, devices,
+                    compiler_options)  # fmt: skip
+
+
+def _open_on_main(stack: contextlib.ExitStack, out_dir, manifest, runs) -> np.ndarray:
+    """Process 0 checks, locks (for the `stack`'s life) and opens the folder; every
+    process gets back which runs are done. A refusal on process 0 is raised on all."""
+    done, refusal = np.zeros(runs, bool), ""
+    if is_main():
+        try:
+            check_output_folder(out_dir)
+            stack.enter_context(folder_lock(out_dir))
+            done = covered(open_folder(out_dir, manifest, runs), runs)
+        except ValueError as err:
+            if not several():
+                raise
+            refusal = str(err)
+    status = from_main(np.asarray([bool(refusal)] + done.tolist(), np.int8))
+    if status[0]:
+        raise ValueError(refusal or "process 0 refused the output folder (see its error)")
+    return status[1:].astype(bool)
+
+
+def _run(variants, identity, done, out_dir, max_chunks, progress, plots, devices,
+         compiler_options) -> SweepResult:  # fmt: skip
+    config = variants.config
+    main = is_main()
+    chunk_dir = os.path.join(out_dir, "chunks")
     devices = tuple(jax.devices() if devices is None else devices)
-    done = covered(chunk_dir, config.runs)
     todo_chunks = plan(done, config.chunk)
     if max_chunks is not None:
         todo_chunks = todo_chunks[:max_chunks]
     todo = sum(len(rows) for rows in todo_chunks)
-    stream = sys.stderr if progress else None
+    stream = sys.stderr if progress and main else None
     if stream is not None:
         stream.write(
             f"sweep {config.name}: {config.runs} runs ({config.variants} variants x "
             f"{len(config.controllers)} controllers), {config.chunk} per chunk on "
-            f"{len(devices)} device(s); {int(done.sum())} already in {out_dir}, {todo} to run\n"
+            f"{len(devices)} device(s) in {jax.process_count()} process(es); "
+            f"{int(done.sum())} already in {out_dir}, {todo} to run\n"
         )
     computed = 0
     if todo_chunks:
@@ -147,11 +170,24 @@ def _run_locked(variants, manifest, out_dir, max_chunks, progress, plots, device
                     devices=devices,
                     compiler_options=compiler_options,
                 )
-                write_chunk(chunk_dir, rows, metrics, identity)
+                if main:  # the one writer; the others go on to the next chunk
+                    write_chunk(chunk_dir, rows, metrics, identity)
                 computed += len(rows)
                 bar.update(computed)
         finally:
             bar.close()
+    if not main:
+        barrier("jaxarm sweep: results written")  # process 0 writes them meanwhile
+        return SweepResult(bool(done.sum() + computed == config.runs), computed, None, None, [])
+    try:
+        return _finish(variants, chunk_dir, out_dir, computed, plots)
+    finally:
+        barrier("jaxarm sweep: results written")
+
+
+def _finish(variants, chunk_dir, out_dir, computed, plots) -> SweepResult:
+    """Process 0: the tables, summary and plots, once every run is in a chunk file."""
+    config = variants.config
     if not covered(chunk_dir, config.runs).all():
         return SweepResult(False, computed, None, None, [])
     table = results_table(variants, load_chunks(chunk_dir, config.runs))

@@ -1,0 +1,111 @@
+"""Several processes, one sweep: two processes on this machine (jax.distributed over
+localhost, gloo collectives, 2 fake CPU devices each) against one process.
+
+Each test starts real `jaxarm sweep` processes; the compiles use XLA optimisation level 0
+(as the notebook tests do) to keep the file short.
+"""
+
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import jaxarm as ja
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
+SIZE = ["--variants", "2", "--chunk", "4"]  # 8 runs in 2 chunks
+FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false"
+PARAMETERS = ("variant", "controller", "diverged", *ja.load_sweep_config(SMOKE).params)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "jaxarm._cli", "sweep", SMOKE, *SIZE, "--out", str(out), *extra]
+    if process is not None:
+        argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
+                 "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={devices} {FLAGS}")
+    return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+
+
+def pair(out, *extra, seeds=("0", "0")):
+    port = free_port()
+    return [
+        sweep(out, "--seed", seed, *extra, process=i, port=port) for i, seed in enumerate(seeds)
+    ]
+
+
+def finish(processes, timeout=600):
+    outputs = [p.communicate(timeout=timeout)[0] for p in processes]
+    return [p.returncode for p in processes], outputs
+
+
+@pytest.fixture(scope="module")
+def one_process(tmp_path_factory):
+    out = tmp_path_factory.mktemp("one") / "sweep"
+    codes, outputs = finish([sweep(out)])
+    assert codes == [0], outputs[0]
+    return ja.read_variants_csv(str(out / "variants.csv"))
+
+
+def assert_same_table(table, expected):
+    assert list(table) == list(expected)
+    for name in table:
+        if name in PARAMETERS:
+            np.testing.assert_array_equal(table[name], expected[name], err_msg=name)
+        else:
+            np.testing.assert_allclose(table[name], expected[name], rtol=1e-12, atol=0,
+                                       err_msg=name)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_two_processes_equal_one(tmp_path, one_process):
+    codes, outputs = finish(pair(tmp_path / "sweep"))
+    assert codes == [0, 0], outputs
+    assert "0 read back" in outputs[0]  # process 0 reports; it wrote everything
+    assert_same_table(ja.read_variants_csv(str(tmp_path / "sweep" / "variants.csv")), one_process)
+
+
+@pytest.mark.slow
+def test_a_killed_pair_resumes_to_the_same_table(tmp_path, one_process):
+    out = tmp_path / "sweep"
+    processes = pair(out)
+    chunks = out / "chunks"
+    deadline = time.monotonic() + 600
+    while not (chunks.is_dir() and any(p.suffix == ".npz" for p in chunks.iterdir())):
+        assert time.monotonic() < deadline and all(p.poll() is None for p in processes)
+        time.sleep(0.02)
+    processes[1].kill()  # one process dies after the first chunk file; then the other
+    processes[0].kill()
+    for p in processes:
+        p.communicate()
+    files = sorted(chunks.glob("*.npz"))
+    for extra in files[1:]:  # in case the second chunk landed before the kill
+        extra.unlink()
+    (out / "variants.csv").unlink(missing_ok=True)
+    codes, outputs = finish(pair(out))
+    assert codes == [0, 0], outputs
+    assert "4 runs computed" in outputs[0] and "4 read back" in outputs[0]
+    assert_same_table(ja.read_variants_csv(str(out / "variants.csv")), one_process)
+
+
+@pytest.mark.slow
+def test_a_process_with_another_seed_is_refused_by_both(tmp_path):
+    codes, outputs = finish(pair(tmp_path / "sweep", seeds=("0", "1")))
+    assert codes == [2, 2], outputs
+    for text in outputs:
+        errors = [line for line in text.splitlines() if line.startswith("jaxarm sweep: error:")]
+        assert len(errors) == 1 and "process(es) [1]" in errors[0], text
+        assert "Traceback" not in text
+    assert not (tmp_path / "sweep").exists()
