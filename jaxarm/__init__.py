@@ -106,6 +106,7 @@ from ._smooth import Smoothing as Smoothing
 from ._spatial_arm import SpatialArm as SpatialArm
 from ._spatial_arm import spatial_arm as spatial_arm
 from ._store import read_variants_csv as read_variants_csv
+from ._store import write_chunk as write_chunk
 from ._sweep import SweepResult as SweepResult
 from ._sweep import run_sweep as run_sweep
 from ._sweep_config import SweepConfig as SweepConfig
