@@ -35,6 +35,7 @@ from ._path import make_reference
 from ._progress import Progress
 from ._report import markdown_table
 from ._store import write_csv, write_text
+from ._validate import positive_int
 
 COLUMNS = ("E_x", "E_y", "E_z", "E_t", "E_f")
 FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
@@ -119,8 +120,7 @@ def run_cases(
     Returns:
         `CaseRuns`.
     """
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
+    positive_int("--seeds", seeds)
     labels = run_labels(cases, literal)
     check_records(config, len(labels) * seeds)  # before the reference is computed
     arm = paper_arm(dtype=dtype)
@@ -317,8 +317,7 @@ def reproduce(
     from ._plots import case_figures
     from ._store import check_output_folder
 
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ValueError(f"--seeds must be a positive integer, got {seeds!r}")
+    positive_int("--seeds", seeds)
     check_reference(config)  # what will not fit is refused before the folder is touched
     check_records(config, len(run_labels(cases, literal)) * seeds)
     check_output_folder(out_dir)
