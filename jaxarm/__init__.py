@@ -142,5 +142,15 @@ from ._variants import make_variants as make_variants
 from ._variants import run_values as run_values
 from ._variants import variant_batch as variant_batch
 from ._wavelet import Wavelet as Wavelet
+from ._worst_case import SEARCH_METRICS as SEARCH_METRICS
+from ._worst_case import Box as Box
+from ._worst_case import Search as Search
+from ._worst_case import SearchProblem as SearchProblem
+from ._worst_case import search_problem as search_problem
+from ._worst_case import uncertainty_box as uncertainty_box
+from ._worst_case import worst_case_search as worst_case_search
+from ._worst_case_report import plot_search as plot_search
+from ._worst_case_report import worst_case_report as worst_case_report
+from ._worst_case_report import write_worst_cases_csv as write_worst_cases_csv
 
 __version__ = importlib.metadata.version("jaxarm")

@@ -1,4 +1,4 @@
-"""The `jaxarm` command line: reproduce, sweep, tune, export-urdf."""
+"""The `jaxarm` command line: reproduce, sweep, tune, worst-case, export-urdf."""
 
 from __future__ import annotations
 
@@ -146,6 +146,39 @@ def _tune(args) -> int:
     return 0
 
 
+def _worst_case(args) -> int:
+    """`jaxarm worst-case CONFIG [--metric M] [--starts K] [--iterations N] [--out DIR]`."""
+    from ._store import check_output_folder, write_text
+    from ._sweep_config import load_sweep_config
+    from ._validate import positive_int, positive_number
+    from ._worst_case import SEARCH_METRICS, search_problem, uncertainty_box, worst_case_search
+    from ._worst_case_report import plot_search, worst_case_report, write_worst_cases_csv
+
+    config = load_sweep_config(args.config)
+    if args.metric not in SEARCH_METRICS:
+        choices = ", ".join(SEARCH_METRICS)
+        raise ValueError(f"--metric must be one of {choices}, got {args.metric!r}")
+    starts = positive_int("--starts", args.starts)
+    iterations = positive_int("--iterations", args.iterations)
+    rate = positive_number("--learning-rate", args.learning_rate)
+    for c in config.controllers:  # every box is checked before anything compiles
+        uncertainty_box(config, c)
+    check_output_folder(args.out)
+    searches = []
+    for c in config.controllers:
+        problem = search_problem(config, c, metric=args.metric, starts=starts, seed=args.seed)
+        searches.append(worst_case_search(
+            problem, iterations=iterations, learning_rate=rate, seed=args.seed,
+            log=lambda line: print(line, file=sys.stderr, flush=True),
+        ))  # fmt: skip
+    write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)
+    text = worst_case_report(searches, args.metric, config.name)
+    write_text(os.path.join(args.out, "report.md"), text)
+    plot_search(searches, args.metric, args.out)
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from ._reproduce import DEFAULT_SEEDS
 
@@ -199,6 +232,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="seconds to wait for every process to join (default 120)",
     )  # fmt: skip
     sw.set_defaults(run=_sweep)
+
+    wc = sub.add_parser(
+        "worst-case", help="worst cases of a sweep config's box by gradient, against random search"
+    )
+    wc.add_argument("config")
+    wc.add_argument("--metric", default="max_error_after_onset",
+                    help="max_error_after_onset (default), e_t, e_f or peak_torque")  # fmt: skip
+    wc.add_argument("--starts", type=int, default=4, help="starts per controller (default 4)")
+    wc.add_argument("--iterations", type=int, default=10, help="Adam steps (default 10)")
+    wc.add_argument("--learning-rate", type=float, default=0.3)
+    wc.add_argument("--seed", type=int, default=0)
+    wc.add_argument("--out", default="results/worst_case")
+    wc.set_defaults(run=_worst_case)
 
     tu = sub.add_parser("tune", help="tune gains by gradient through the rollout")
     tu.add_argument("config")

@@ -14,6 +14,8 @@ import dataclasses
 import re
 from typing import NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from ._arm import Arm
@@ -107,17 +109,20 @@ def _replace(node, field: str, value):
     return node._replace(**{field: value})
 
 
-def _set(root, steps, update):
+def _set(root, steps, update, xp):
     """`root` with the leaf at `steps` replaced by update(leaf); rebuilt, never mutated."""
     (field, index), rest = steps[0], steps[1:]
     child = getattr(root, field)
     if rest:
-        return _replace(root, field, _set(child, rest, update))
+        return _replace(root, field, _set(child, rest, update, xp))
     if index is None:
-        return _replace(root, field, update(np.asarray(child)))
-    child = np.array(child)
-    child[:, index] = update(child[:, index])
-    return _replace(root, field, child)
+        return _replace(root, field, update(xp.asarray(child)))
+    if xp is np:
+        child = np.array(child)
+        child[:, index] = update(child[:, index])
+        return _replace(root, field, child)
+    child = jnp.asarray(child)
+    return _replace(root, field, child.at[:, index].set(update(child[:, index])))
 
 
 def _per_run(v: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -150,7 +155,8 @@ def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None
 
     Args:
         name: a key of `PARAMS`.
-        cases: `Case` with NumPy leaves of leading axis `runs`.
+        cases: `Case` with leaves of leading axis `runs` (NumPy; JAX arrays when `v`
+            is one, e.g. traced for a gradient with respect to the values).
         arms: the plants, batched alike (None when no plant parameter is varied).
         v: (runs,) values, cast to the cases' dtype.
 
@@ -158,16 +164,17 @@ def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None
         (cases, arms) with the parameter applied.
     """
     param = PARAMS[name]
-    v = np.asarray(v, cases.use_fs.dtype)
+    xp = jnp if isinstance(v, jax.Array) else np
+    v = xp.asarray(v, cases.use_fs.dtype)
     if param.mode == "set":
-        update = lambda x: np.broadcast_to(_per_run(v, x), x.shape).copy()
+        update = lambda x: xp.array(xp.broadcast_to(_per_run(v, x), x.shape))
     elif param.mode == "scale":
         update = lambda x: x * _per_run(v, x)
     else:
         update = lambda x: x + _per_run(v, x)
     for target in param.targets:
         if target.startswith("arm."):
-            arms = _set(arms, _steps(target.removeprefix("arm.")), update)
+            arms = _set(arms, _steps(target.removeprefix("arm.")), update, xp)
         else:
-            cases = _set(cases, _steps(target), update)
+            cases = _set(cases, _steps(target), update, xp)
     return cases, arms

@@ -1,0 +1,102 @@
+"""Worst cases by gradient: the search climbs a monotone parameter to its bound, its
+gradient matches central differences (plant side included), it is at least as bad as
+random search with the same compute on a box whose worst corner gradients can find, and
+bad input is refused before anything compiles.
+
+One search problem (1 s of the paper's scenario, case 4, starting on the path so that only
+the disturbance moves the error) is compiled once and shared.
+"""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+import jaxarm as ja
+from jaxarm._cli import main
+
+CONFIG = """
+[sweep]
+name = "box"
+controllers = [4]
+variants = 2
+
+[sim]
+horizon = 1.0
+
+[params]
+onset = 0.2
+initial_offset_x = 0.0095   # on the path at t = 0 (path point A minus the start)
+initial_offset_z = 0.2931
+torque_scale = { dist = "uniform", low = 0.5, high = 1.5 }
+fluid_density = { dist = "normal", mean = 1025.9, std = 5.0, low = 1000.0, high = 1050.0 }
+force_scale = { dist = "choice", values = [0.5, 1.0] }
+"""
+
+
+@pytest.fixture(scope="module")
+def problem():
+    config = ja.parse_sweep_config(tomllib.loads(CONFIG), "box.toml")
+    return ja.search_problem(config, 4, metric="max_error_after_onset", starts=2, seed=0)
+
+
+def test_the_box_holds_the_continuous_parameters(problem):
+    assert problem.box.names == ("torque_scale", "fluid_density")
+    np.testing.assert_array_equal(problem.box.low, [0.5, 1000.0])
+    np.testing.assert_array_equal(problem.box.high, [1.5, 1050.0])
+    raw = problem.box.raw(problem.drawn)
+    np.testing.assert_allclose(np.asarray(problem.box.values(raw)), problem.drawn, rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_gradient_matches_central_differences_plant_side_included(problem):
+    values = problem.drawn.copy()
+    (_, base), grad = problem.gradient(values, *problem.args)
+    grad = np.asarray(grad)
+    assert np.all(np.abs(grad) > 0), grad  # both parameters move the metric
+    for j, name in enumerate(problem.box.names):
+        eps = 1e-5 * max(1.0, abs(values[0, j]))
+        up, down = values.copy(), values.copy()
+        up[:, j] += eps
+        down[:, j] -= eps
+        fd = (np.asarray(problem.smooth(up, *problem.args))
+              - np.asarray(problem.smooth(down, *problem.args))) / (2 * eps)  # fmt: skip
+        np.testing.assert_allclose(grad[:, j], fd, rtol=1e-4, err_msg=name)
+
+
+@pytest.mark.slow
+def test_search_climbs_to_the_bound_and_beats_random_search(problem):
+    # The error after the onset is the disturbance's alone: it grows with torque_scale.
+    alone = ja.worst_case_search(problem, iterations=8, learning_rate=1.5,
+                                 free=("torque_scale",))  # fmt: skip
+    np.testing.assert_array_equal(alone.values[:, 1], problem.drawn[:, 1])  # the rest stays
+    assert np.all(alone.values[:, 0] > 1.45), alone.values  # 95 % of the way to 1.5
+    assert np.all(np.diff(alone.history, axis=0) >= -1e-12)  # ascent, start by start
+    both = ja.worst_case_search(problem, iterations=6, learning_rate=1.0, seed=3)
+    inside = (both.values >= problem.box.low) & (both.values <= problem.box.high)
+    assert inside.all()
+    assert len(both.random_printed) >= both.rollouts - len(problem.drawn)  # same compute
+    assert np.max(both.printed) >= np.max(both.random_printed)
+    assert np.all(np.isfinite(both.sensitivity)) and both.sensitivity[0] > 0
+
+
+EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "argv", "named"),
+    [
+        (CONFIG, ["--metric", "e_max"], "--metric must be one of"),
+        (CONFIG, ["--starts", "0"], "--starts must be a positive integer"),
+        (CONFIG, ["--iterations", "-1"], "--iterations must be a positive integer"),
+        (EMPTY, [], "box of case 4 is empty"),
+    ],
+)
+def test_bad_input_is_one_line_before_compiling(tmp_path, capsys, text, argv, named):
+    path = tmp_path / "box.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["worst-case", str(path), "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("jaxarm worst-case: error:") and named in err[0]
+    assert not out.exists()
