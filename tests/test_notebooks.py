@@ -23,7 +23,7 @@ def test_notebooks_are_committed_without_outputs():
 def test_notebook_runs_in_short_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JAXARM_SMOKE", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    if path.stem.startswith(("03", "04")):
+    if path.stem.startswith(("03", "04", "05")):
         # Their short runs are a few hundred steps: compiling (a sweep chunk over plant
         # variants; a gradient) is nearly all the time, and LLVM -O0 halves it.
         monkeypatch.setenv(
