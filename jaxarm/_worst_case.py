@@ -176,9 +176,11 @@ def search_problem(
     metric: str = "max_error_after_onset",
     starts: int = 4,
     seed: int = 0,
+    compiler_options: dict | None = None,
 ) -> SearchProblem:
     """The box of `controller` in `config`, its K starts drawn as the sweep draws them,
-    and the metric's jitted functions.
+    and the metric's jitted functions (`compiler_options`: XLA options for their
+    compiles, as in `prepare_chunk`).
 
     Raises:
         ValueError: for an unknown metric, a controller not in the config, starts < 1
@@ -198,12 +200,13 @@ def search_problem(
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
     drawn = np.stack([batch.values[n] for n in box.names], axis=1)
-    compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric)
+    options = tuple(sorted((compiler_options or {}).items()))
+    compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
     return SearchProblem(controller, metric, box, drawn, args, *compiled)
 
 
 @functools.lru_cache(maxsize=8)
-def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str):
+def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple):
     """(smooth, gradient, printed) jitted once per program: every controller and every
     call with the same box and settings reuses the compiles (the values are arguments)."""
     smooth_metrics = _metrics_fn(sim, plant_varies, names, smooth=True)
@@ -213,10 +216,11 @@ def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str):
         per_start = smooth(values, *a)
         return jnp.sum(per_start), per_start
 
+    jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
     return (
-        jax.jit(smooth),
-        jax.jit(jax.value_and_grad(total, has_aux=True)),
-        jax.jit(_metrics_fn(sim, plant_varies, names, smooth=False)),
+        jit(smooth),
+        jit(jax.value_and_grad(total, has_aux=True)),
+        jit(_metrics_fn(sim, plant_varies, names, smooth=False)),
     )
 
 

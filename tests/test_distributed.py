@@ -70,27 +70,22 @@ def assert_same_table(table, expected):
 
 
 @pytest.mark.slow
-def test_two_processes_equal_one(tmp_path, one_process):
-    codes, outputs = finish(pair(tmp_path / "sweep"))
-    assert codes == [0, 0], outputs
-    assert "0 read back" in outputs[0]  # process 0 reports; it wrote everything
-    assert_same_table(ja.read_variants_csv(str(tmp_path / "sweep" / "variants.csv")), one_process)
-
-
-@pytest.mark.slow
-def test_a_killed_pair_resumes_to_the_same_table(tmp_path, one_process):
+def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process):
+    # Both chunks come from pairs of processes: the first from a pair killed right after
+    # writing it, the second from the pair restarted on the same folder, which must
+    # compute only what is missing and end with the one-process table.
     out = tmp_path / "sweep"
     processes = pair(out)
     chunks = out / "chunks"
     deadline = time.monotonic() + 600
-    while not (chunks.is_dir() and any(p.suffix == ".npz" for p in chunks.iterdir())):
+    while not (chunks.is_dir() and any(chunks.glob("runs-*.npz"))):  # not a .tmp- file
         assert time.monotonic() < deadline and all(p.poll() is None for p in processes)
         time.sleep(0.02)
     processes[1].kill()  # one process dies after the first chunk file; then the other
     processes[0].kill()
     for p in processes:
         p.communicate()
-    files = sorted(chunks.glob("*.npz"))
+    files = sorted(chunks.glob("runs-*.npz"))
     for extra in files[1:]:  # in case the second chunk landed before the kill
         extra.unlink()
     (out / "variants.csv").unlink(missing_ok=True)

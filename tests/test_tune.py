@@ -43,7 +43,9 @@ def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
     # The gradient with respect to what is tuned: the unconstrained parameters. (A gain
     # at 0, such as K_r in law (13), maps to raw = -inf, where softplus' slope is 0.)
     raws = jax.vmap(lambda g: ja.gains_to_raw(g, NAMES))(batch.gains)
-    grads = jax.jit(jax.vmap(jax.grad(loss_one)))(raws, batch)
+    # XLA -O0 without fusion emitters: a third of the compile, the same finiteness
+    fast = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+    grads = jax.jit(jax.vmap(jax.grad(loss_one)), compiler_options=fast)(raws, batch)
     for leaf in jax.tree.leaves(grads):
         assert bool(jnp.all(jnp.isfinite(leaf)))
 

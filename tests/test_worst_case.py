@@ -15,6 +15,10 @@ import pytest
 import jaxarm as ja
 from jaxarm._cli import main
 
+# XLA -O0 without the fusion emitters: a third of the compile time, the same numbers to
+# rounding (the central differences below decide at 1e-4)
+FAST = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+
 CONFIG = """
 [sweep]
 name = "box"
@@ -37,7 +41,8 @@ force_scale = { dist = "choice", values = [0.5, 1.0] }
 @pytest.fixture(scope="module")
 def problem():
     config = ja.parse_sweep_config(tomllib.loads(CONFIG), "box.toml")
-    return ja.search_problem(config, 4, metric="max_error_after_onset", starts=2, seed=0)
+    return ja.search_problem(config, 4, metric="max_error_after_onset", starts=2, seed=0,
+                             compiler_options=FAST)  # fmt: skip
 
 
 def test_the_box_holds_the_continuous_parameters(problem):
