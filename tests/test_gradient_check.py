@@ -37,9 +37,7 @@ def test_gradient_matches_central_differences(arm, tuning_setup):
     def loss(r):
         return ja.rollout_loss(r, problem, config, weights, scale)[0]
 
-    # XLA -O0 without fusion emitters: a third of the compile; rounding differs by ~1e-15
-    fast = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
-    grad = jax.jit(jax.grad(loss), compiler_options=fast)(raw)
+    grad = jax.jit(jax.grad(loss))(raw)
     flat, unravel = jax.flatten_util.ravel_pytree(raw)
     p = flat.shape[0]
     # Central differences err by ~eps² (truncation) plus ~1e-13/eps (rounding): the
@@ -50,7 +48,7 @@ def test_gradient_matches_central_differences(arm, tuning_setup):
     )
     shifts = jnp.concatenate([jnp.eye(p), jnp.eye(p)]) * eps[:, None]  # (2P, P)
     probes = jnp.concatenate([flat + shifts, flat - shifts])  # (4P, P)
-    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))), compiler_options=fast)(probes)
+    losses = jax.jit(jax.vmap(lambda f: loss(unravel(f))))(probes)
     fd = ((losses[: 2 * p] - losses[2 * p :]) / (2 * eps)).reshape(2, p)
     ad = jax.flatten_util.ravel_pytree(grad)[0]
     assert bool(jnp.all(jnp.abs(ad) > 1e-6)), "every tuned gain must influence the loss"
