@@ -294,7 +294,7 @@ def gains_for(number: int, tuned: TunedGains | None) -> dict:
     unknown = set(tuned.gains) - set(Gains._fields)
     if unknown:
         raise ValueError(f"unknown gain(s) {sorted(unknown)}; known: {list(Gains._fields)}")
-    own = paper_case(number, dtype=jnp.float64).gains
+    own = paper_case(number).gains  # the defining values, in the default dtype
     for name in DEFINING_GAINS.get(number, ()):
         if name in tuned.gains and not np.array_equal(
             np.asarray(tuned.gains[name], float), np.asarray(getattr(own, name))

@@ -21,17 +21,15 @@ def _reproduce(args) -> int:
     from ._closed_loop import SimConfig
     from ._reproduce import parse_cases, reproduce
     from ._tune import load_gains
-    from ._validate import positive_int
 
     cases = parse_cases(args.cases)
     config = SimConfig(
         horizon=args.horizon, step=args.step, record_interval=args.record_interval,
         path_duration=args.path_duration,
     )  # fmt: skip
-    seeds = positive_int("--seeds", args.seeds)
     tuned = load_gains(args.gains) if args.gains else None
     result = reproduce(
-        cases, args.out, config, tuned=tuned, gains_path=args.gains, seeds=seeds,
+        cases, args.out, config, tuned=tuned, gains_path=args.gains, seeds=args.seeds,
         figures=not args.no_figures,
     )  # fmt: skip
     with open(f"{args.out}/table3.md") as f:

@@ -276,10 +276,11 @@ def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
             f"case 2 as read here (C₂∫θ̇_e) and as printed (C₂θ_e): E_t {by[2]['E_t']:.4g} vs "
             f"{by[LITERAL]['E_t']:.4g} m, E_f {by[2]['E_f']:.4g} vs {by[LITERAL]['E_f']:.4g} N"
         )
-    for c in (2, LITERAL, 3, 4, 5):
-        if c in by and blocked((c,)):
-            out.append(f"case {_label(c)}: {blocked((c,))}")
-        elif c in by:
+    for c in (c for c in (2, LITERAL, 3, 4, 5) if c in by):
+        reason = blocked((c,))
+        if reason:
+            out.append(f"case {_label(c)}: {reason}")
+        else:
             f_ext = np.asarray(runs.records[c].f_ext)
             f_rms = float(np.sqrt(np.mean(np.sum(f_ext**2, axis=1))))
             out.append(f"case {_label(c)}: E_f = {by[c]['E_f']:.4g} N against RMS ‖F_ext‖ = "

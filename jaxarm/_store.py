@@ -154,8 +154,9 @@ def _check_chunk(path: str, data, identity: str, runs: int) -> str | None:
     return None
 
 
-def open_folder(out_dir: str, manifest: dict, runs: int) -> str:
-    """Creates `out_dir`, or checks that it holds this sweep; returns its chunk folder.
+def open_folder(out_dir: str, manifest: dict, runs: int) -> tuple[str, np.ndarray]:
+    """Creates `out_dir`, or checks that it holds this sweep; returns its chunk folder
+    and which of the runs (runs,) bool its chunk files already hold.
 
     Chunk files that are not this sweep's (another sweep id, none, bad rows or
     shapes, unreadable) are set aside as `*.npz.rejected` with a message, and their
@@ -213,8 +214,8 @@ def open_folder(out_dir: str, manifest: dict, runs: int) -> str:
             print(f"sweep: setting aside {chunk}: {reason}; its runs are computed again",
                   file=sys.stderr)  # fmt: skip
             os.replace(chunk, chunk + ".rejected")
-    _owners(chunk_dir, runs)  # overlapping chunks: an error now, not after the runs
-    return chunk_dir
+    owner, _ = _owners(chunk_dir, runs)  # overlapping chunks: an error now, not after the runs
+    return chunk_dir, owner >= 0
 
 
 def _chunk_id(path: str) -> str | None:
@@ -227,11 +228,6 @@ def _chunk_id(path: str) -> str | None:
 
 def chunk_files(chunk_dir: str) -> list[str]:
     return sorted(glob.glob(os.path.join(chunk_dir, "runs-*.npz")))
-
-
-def covered(chunk_dir: str, runs: int) -> np.ndarray:
-    """(runs,) bool: which runs a chunk file holds."""
-    return _owners(chunk_dir, runs)[0] >= 0
 
 
 def plan(done: np.ndarray, chunk: int) -> list[np.ndarray]:

@@ -40,7 +40,6 @@ from ._report import (
 from ._store import (
     MANIFEST_FORMAT,
     check_output_folder,
-    covered,
     folder_lock,
     load_chunks,
     open_folder,
@@ -127,7 +126,7 @@ def _open_on_main(stack: contextlib.ExitStack, out_dir, manifest, runs) -> np.nd
         try:
             check_output_folder(out_dir)
             stack.enter_context(folder_lock(out_dir))
-            done = covered(open_folder(out_dir, manifest, runs), runs)
+            done = open_folder(out_dir, manifest, runs)[1]
         except ValueError as err:
             if not several():
                 raise
@@ -180,15 +179,16 @@ def _run(variants, identity, done, out_dir, max_chunks, progress, plots, devices
         barrier("jaxarm sweep: results written")  # process 0 writes them meanwhile
         return SweepResult(bool(done.sum() + computed == config.runs), computed, None, None, [])
     try:
-        return _finish(variants, chunk_dir, out_dir, computed, plots)
+        return _finish(variants, chunk_dir, out_dir, computed, plots, done.sum() + computed)
     finally:
         barrier("jaxarm sweep: results written")
 
 
-def _finish(variants, chunk_dir, out_dir, computed, plots) -> SweepResult:
-    """Process 0: the tables, summary and plots, once every run is in a chunk file."""
+def _finish(variants, chunk_dir, out_dir, computed, plots, held) -> SweepResult:
+    """Process 0: the tables, summary and plots, once every run is in a chunk file
+    (`held` of them are: those found at the start and those computed since)."""
     config = variants.config
-    if not covered(chunk_dir, config.runs).all():
+    if held < config.runs:
         return SweepResult(False, computed, None, None, [])
     table = results_table(variants, load_chunks(chunk_dir, config.runs))
     summary = summarize(table, config.controllers)

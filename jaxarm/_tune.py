@@ -27,7 +27,6 @@ from ._cases import (
     Gains,
     TunedGains,
     gains_for,
-    make_gains,
     paper_case,
 )
 from ._closed_loop import SimConfig, vmap_simulate
@@ -330,8 +329,8 @@ def load_gains(path: str) -> TunedGains:
             else:
                 gains[name] = number_(where, value)
         tuned = TunedGains(number, gains)
-        for case in SAME_CONTROLLER[number]:
-            make_gains(**{**paper_case(case).gains._asdict(), **gains_for(case, tuned)})
+        for case in SAME_CONTROLLER[number]:  # every case it reaches, checked as built
+            paper_case(case, **gains_for(case, tuned))
     except ValueError as err:
         message = str(err)
         raise ValueError(message if message.startswith(path) else f"{path}: {message}") from None

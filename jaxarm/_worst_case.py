@@ -268,7 +268,7 @@ def worst_case_search(
     raw = jnp.asarray(box.raw(problem.drawn))
     optimizer = optax.adam(learning_rate)
     state = optimizer.init(raw)
-    value_raw_jac = jax.jit(jax.vmap(jax.jacfwd(box.values)))  # (K, P, P), diagonal
+    slope = jax.jit(lambda r: jax.jvp(box.values, (r,), (jnp.ones_like(r),))[1])  # elementwise
     history, best, best_metric = [], np.asarray(box.values(raw)), np.full(starts, -np.inf)
     grad_seconds = []
     for it in range(iterations + 1):
@@ -286,7 +286,7 @@ def worst_case_search(
         best_metric = np.where(better, per_start, best_metric)
         if it == iterations:
             break
-        grad_raw = jnp.einsum("kp,kpq->kq", grad_v, value_raw_jac(raw)) * mask
+        grad_raw = grad_v * slope(raw) * mask
         grad_raw = jnp.where(jnp.isfinite(grad_raw), grad_raw, 0.0)
         updates, state = optimizer.update(-grad_raw, state, raw)  # ascent
         raw = optax.apply_updates(raw, updates)

@@ -140,19 +140,19 @@ def test_foreign_bad_and_overlapping_chunks_are_set_aside_or_refused(tmp_path, c
     folder = str(tmp_path / "sweep")
     manifest = {"config": {"variants": 2}, "seed": 0}
     identity = _store.sweep_id(manifest)
-    chunks = _store.open_folder(folder, manifest, runs=8)
+    chunks, _ = _store.open_folder(folder, manifest, runs=8)
     zeros = ja.Metrics(*(np.zeros(4) for _ in ja.Metrics._fields))
     _store.write_chunk(chunks, np.arange(4), zeros, identity)  # ours
     _store.write_chunk(chunks, np.arange(4, 8), zeros, "0123456789abcdef")  # another sweep's
     np.savez(os.path.join(chunks, "runs-00000009-00000010.npz"), rows=np.array([9, 10]),
              sweep_id=identity, **{f: np.zeros(2) for f in ja.Metrics._fields})  # fmt: skip
-    _store.open_folder(folder, manifest, runs=8)
+    _, done = _store.open_folder(folder, manifest, runs=8)
     err = capsys.readouterr().err
     assert "belongs to sweep 0123456789abcdef" in err and "out of range" in err
     assert [os.path.basename(p) for p in _store.chunk_files(chunks)] == [
         "runs-00000000-00000003.npz"
     ]
-    assert _store.covered(chunks, 8).tolist() == [True] * 4 + [False] * 4
+    assert done.tolist() == [True] * 4 + [False] * 4
     # the same runs in two files: an error naming both, before any run
     _store.write_chunk(chunks, np.arange(2, 6), ja.Metrics(*(np.zeros(4),) * 10), identity)
     with pytest.raises(ValueError, match="hold the same runs"):
