@@ -24,6 +24,7 @@ from ._dynamics import (
 from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
 from ._kinematics import end_effector_jacobian, link_frames
 from ._linalg import cholesky_solve
+from ._spatial import add_up
 
 
 class PlantTerms(NamedTuple):
@@ -60,12 +61,14 @@ class PlantTerms(NamedTuple):
 
     def joint_torque(self, force: jax.Array) -> jax.Array:
         """(6,) Jᵀ `force`: the joint torques of a (3,) force at the end effector."""
-        return jnp.sum(self.jacobian * force[:, None], axis=0)
+        j = self.jacobian
+        return j[0] * force[0] + j[1] * force[1] + j[2] * force[2]
 
 
 def matvec(matrix: jax.Array, x: jax.Array) -> jax.Array:
-    """matrix @ x as a multiply and a sum, which fuses under vmap (a batched dot does not)."""
-    return jnp.sum(matrix * x[..., None, :], axis=-1)
+    """matrix @ x as multiplies and adds, which fuse under vmap (a batched dot does not,
+    and XLA:CPU hands a reduction to a slower YNNPACK kernel; see `add_up`)."""
+    return add_up(matrix * x[..., None, :], -1)
 
 
 def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:

@@ -40,6 +40,7 @@ from ._smooth import safe_sqrt
 from ._spatial import (
     Inertia,
     Transform,
+    add_up,
     cross,
     dot,
     force_cross,
@@ -78,10 +79,10 @@ def _drag_wrench(cyl: LinkCylinders, w, v):
     xi = cyl.nodes[:, None]  # (P, 1)
     vn = vn0[..., None, :] + xi * slope[..., None, :]  # (6, K, P, 3)
     force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
-    total = jnp.sum(force, axis=-2)  # (6, K, 3)
-    first = jnp.sum(xi * force, axis=-2)  # Σ ξ_i f_i
+    total = add_up(force, -2)  # (6, K, 3)
+    first = add_up(xi * force, -2)  # Σ ξ_i f_i
     moment = cross(cyl.start, total) + cross(cyl.span, first)
-    return jnp.sum(moment, axis=1), jnp.sum(total, axis=1)
+    return add_up(moment, 1), add_up(total, 1)
 
 
 def _morison_wrench(cyl: LinkCylinders, w, v):
@@ -102,7 +103,7 @@ def _morison_wrench(cyl: LinkCylinders, w, v):
     force = mu * normal(b0 + b1 / 2)
     first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
     moment = cross(cyl.start, force) + cross(cyl.span, first)
-    return jnp.sum(moment, axis=1), jnp.sum(force, axis=1)
+    return add_up(moment, 1), add_up(force, 1)
 
 
 class _Sweep(NamedTuple):
@@ -168,7 +169,7 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     upper_mask = jnp.asarray(_UPPER, dtype)  # [i, k] = 1 where joint i carries link k
 
     with jax.named_scope("backward_sweep"):  # τ_i = Σ_{k >= i} S_iᵀ w_k, all at once
-        torques = jnp.sum(joint_shares(wrench_n, wrench_f) * upper_mask, axis=-1)
+        torques = add_up(joint_shares(wrench_n, wrench_f) * upper_mask, -1)
 
     # The composite pass carries links k+1..5, moved into frame k by link k+1's
     # transform; link 5 has no child (the identity on a zero carry).

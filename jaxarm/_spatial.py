@@ -31,6 +31,19 @@ def dot(a: jax.Array, b: jax.Array) -> jax.Array:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def add_up(x: jax.Array, axis: int) -> jax.Array:
+    """Σ of `x` over a short static `axis`, as a chain of adds of slices.
+
+    Not `jnp.sum`: XLA:CPU hands reductions to YNNPACK kernels, which on these small
+    axes ran slower than adds that fuse with their neighbours (forward_dynamics at
+    batch 1024: 6.6 against 5.4 µs per state).
+    """
+    total = jax.lax.index_in_dim(x, 0, axis, keepdims=False)
+    for i in range(1, x.shape[axis]):
+        total = total + jax.lax.index_in_dim(x, i, axis, keepdims=False)
+    return total
+
+
 def matvec(m: jax.Array, x: jax.Array) -> jax.Array:
     """m x for (..., 3, 3) m and (..., 3) x."""
     return m[..., 0] * x[..., 0, None] + m[..., 1] * x[..., 1, None] + m[..., 2] * x[..., 2, None]
