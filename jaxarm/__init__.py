@@ -6,6 +6,8 @@ from . import oracle as oracle
 from ._arm import Arm as Arm
 from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
+from ._box import Box as Box
+from ._box import uncertainty_box as uncertainty_box
 from ._cases import CASE_NAMES as CASE_NAMES
 from ._cases import GAIN_DOMAINS as GAIN_DOMAINS
 from ._cases import PAPER_TABLE3 as PAPER_TABLE3
@@ -143,13 +145,14 @@ from ._variants import run_values as run_values
 from ._variants import variant_batch as variant_batch
 from ._wavelet import Wavelet as Wavelet
 from ._worst_case import SEARCH_METRICS as SEARCH_METRICS
-from ._worst_case import Box as Box
 from ._worst_case import Search as Search
 from ._worst_case import SearchProblem as SearchProblem
 from ._worst_case import search_problem as search_problem
-from ._worst_case import uncertainty_box as uncertainty_box
 from ._worst_case import worst_case_search as worst_case_search
+from ._worst_case_report import agreement as agreement
+from ._worst_case_report import monte_carlo_correlation as monte_carlo_correlation
 from ._worst_case_report import plot_search as plot_search
+from ._worst_case_report import plot_worst_traces as plot_worst_traces
 from ._worst_case_report import worst_case_report as worst_case_report
 from ._worst_case_report import write_worst_cases_csv as write_worst_cases_csv
 

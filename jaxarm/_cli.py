@@ -145,12 +145,19 @@ def _tune(args) -> int:
 
 
 def _worst_case(args) -> int:
-    """`jaxarm worst-case CONFIG [--metric M] [--starts K] [--iterations N] [--out DIR]`."""
+    """`jaxarm worst-case CONFIG [--cases C] [--metric M] [--starts K] [--iterations N] ...`."""
+    from ._box import uncertainty_box
+    from ._reproduce import parse_cases
     from ._store import check_output_folder, write_text
     from ._sweep_config import load_sweep_config
     from ._validate import positive_int, positive_number
-    from ._worst_case import SEARCH_METRICS, search_problem, uncertainty_box, worst_case_search
-    from ._worst_case_report import plot_search, worst_case_report, write_worst_cases_csv
+    from ._worst_case import SEARCH_METRICS, search_problem, worst_case_search
+    from ._worst_case_report import (
+        plot_search,
+        plot_worst_traces,
+        worst_case_report,
+        write_worst_cases_csv,
+    )
 
     config = load_sweep_config(args.config)
     if args.metric not in SEARCH_METRICS:
@@ -159,20 +166,29 @@ def _worst_case(args) -> int:
     starts = positive_int("--starts", args.starts)
     iterations = positive_int("--iterations", args.iterations)
     rate = positive_number("--learning-rate", args.learning_rate)
-    for c in config.controllers:  # every box is checked before anything compiles
+    cases = config.controllers if args.cases is None else parse_cases(args.cases)
+    missing = [c for c in cases if c not in config.controllers]
+    if missing:
+        raise ValueError(f"--cases {missing} not among the config's {list(config.controllers)}")
+    for c in cases:  # every box is checked before anything compiles
         uncertainty_box(config, c)
     check_output_folder(args.out)
-    searches = []
-    for c in config.controllers:
+    searches, problems = [], []
+    for c in cases:
         problem = search_problem(config, c, metric=args.metric, starts=starts, seed=args.seed)
         searches.append(worst_case_search(
             problem, iterations=iterations, learning_rate=rate, seed=args.seed,
             log=lambda line: print(line, file=sys.stderr, flush=True),
+            checkpoint=os.path.join(args.out, f"search_case{c}.npz"),
         ))  # fmt: skip
+        problems.append(problem)
     write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)
     text = worst_case_report(searches, args.metric, config.name)
     write_text(os.path.join(args.out, "report.md"), text)
     plot_search(searches, args.metric, args.out)
+    if not args.no_traces:
+        for problem, search in zip(problems, searches, strict=True):
+            plot_worst_traces(problem, search, args.out)
     print(text)
     return 0
 
@@ -235,13 +251,19 @@ def build_parser() -> argparse.ArgumentParser:
         "worst-case", help="worst cases of a sweep config's box by gradient, against random search"
     )
     wc.add_argument("config")
+    wc.add_argument("--cases", help="comma-separated controllers (default: the config's)")
     wc.add_argument("--metric", default="max_error_after_onset",
                     help="max_error_after_onset (default), e_t, e_f or peak_torque")  # fmt: skip
     wc.add_argument("--starts", type=int, default=4, help="starts per controller (default 4)")
     wc.add_argument("--iterations", type=int, default=10, help="Adam steps (default 10)")
     wc.add_argument("--learning-rate", type=float, default=0.3)
     wc.add_argument("--seed", type=int, default=0)
-    wc.add_argument("--out", default="results/worst_case")
+    wc.add_argument(
+        "--out", default="results/worst_case",
+        help="output folder; it keeps each search's checkpoint (search_caseC.npz), so the same "
+        "command resumes an interrupted search",
+    )  # fmt: skip
+    wc.add_argument("--no-traces", action="store_true", help="skip rerunning the worst cases")
     wc.set_defaults(run=_worst_case)
 
     tu = sub.add_parser("tune", help="tune gains by gradient through the rollout")

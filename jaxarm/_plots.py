@@ -72,6 +72,23 @@ def errors(runs: dict, title: str, path: str, window=None) -> str:
     return _save(fig, path)
 
 
+def torques(runs: dict, title: str, path: str) -> str:
+    """The six joint torques against time; several labelled `Records` overlaid."""
+    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    for label, rec in runs.items():
+        t, tau = np.asarray(rec.time), np.asarray(rec.tau)
+        for j, ax in enumerate(axes.flat):
+            ax.plot(t, tau[:, j], lw=0.8, label=label)
+    for j, ax in enumerate(axes.flat):
+        ax.set_ylabel(f"τ_{j + 1} (N m)")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
 def force(rec, title: str, path: str) -> str:
     """External force and its estimate, per component (Figs. 12, 20-22, 28)."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)

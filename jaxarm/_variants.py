@@ -112,12 +112,15 @@ def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
     return values
 
 
-def variant_batch(variants: Variants, rows) -> VariantBatch:
+def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> VariantBatch:
     """The runs `rows` of the sweep as one batch.
 
     Args:
         variants: from `make_variants`.
         rows: run indices; run r is variant r // C under controller r % C.
+        unapplied: parameters left at the base cases' values (their draws are still in
+            `values`): the worst-case search applies its own values of these, and a
+            "scale" or "add" parameter must not be applied twice.
 
     Returns:
         `VariantBatch`.
@@ -135,7 +138,8 @@ def variant_batch(variants: Variants, rows) -> VariantBatch:
     )
     values = run_values(variants, rows)
     for name, v in values.items():
-        cases, arms = apply(name, cases, arms, v)
+        if name not in unapplied:
+            cases, arms = apply(name, cases, arms, v)
     return VariantBatch(
         arm=arms if config.plant_varies else variants.arm,
         cases=cases,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import time
 from typing import NamedTuple
 
@@ -24,86 +25,15 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ._box import Box, uncertainty_box
 from ._closed_loop import SimConfig, vmap_simulate
-from ._params import PARAMS, apply
+from ._params import apply
 from ._path import make_reference
+from ._store import atomic_write
 from ._sweep_config import SweepConfig
 from ._variants import make_variants, variant_batch
 
 SEARCH_METRICS = ("max_error_after_onset", "e_t", "e_f", "peak_torque")
-
-
-class Box(NamedTuple):
-    """The continuous parameters searched, and their intervals.
-
-    Attributes:
-        names: parameter names (keys of `PARAMS`).
-        low, high: (P,) bounds.
-        log: (P,) bool, searched on a log scale (loguniform).
-    """
-
-    names: tuple[str, ...]
-    low: np.ndarray
-    high: np.ndarray
-    log: np.ndarray
-
-    def _scale(self, x, xp):
-        """x on the search's scale: log for the log-scaled parameters, else as is."""
-        return xp.where(self.log, xp.log(xp.where(self.log, x, 1.0)), x)
-
-    def _unscale(self, y, xp):
-        return xp.where(self.log, xp.exp(xp.where(self.log, y, 0.0)), y)
-
-    def from_unit(self, u, xp=jnp):
-        """(..., P) parameter values of points u in [0, 1]^P."""
-        lo, hi = self._scale(self.low, xp), self._scale(self.high, xp)
-        return self._unscale(lo + u * (hi - lo), xp)
-
-    def values(self, raw):
-        """(..., P) parameter values of raw coordinates (sigmoid onto the box)."""
-        return self.from_unit(jax.nn.sigmoid(raw))
-
-    def raw(self, values) -> np.ndarray:
-        """The inverse of `values`, kept a little inside the box."""
-        lo, hi = self._scale(self.low, np), self._scale(self.high, np)
-        x = self._scale(np.asarray(values, float), np)
-        u = np.clip((x - lo) / (hi - lo), 1e-3, 1 - 1e-3)
-        return np.log(u) - np.log1p(-u)
-
-    def centre(self) -> np.ndarray:
-        """(P,) the nominal point: the middle (geometric middle for log scales)."""
-        return np.asarray(self.from_unit(np.full(len(self.names), 0.5), np))
-
-
-def uncertainty_box(config: SweepConfig, controller: int) -> Box:
-    """The continuous parameters of `config` that apply to `controller`, with intervals.
-
-    Raises:
-        ValueError: if none is continuous (the box is empty).
-    """
-    names, low, high, log = [], [], [], []
-    for name, d in config.params.items():
-        if d.controllers is not None and controller not in d.controllers:
-            continue
-        if d.dist in ("uniform", "loguniform"):
-            lo, hi = d.low, d.high
-        elif d.dist == "normal":
-            lo = d.mean - 3 * d.std if d.low is None else d.low
-            hi = d.mean + 3 * d.std if d.high is None else d.high
-            domain = PARAMS[name].domain
-            lo, hi = max(lo, domain.low), min(hi, domain.high)
-        else:
-            continue  # fixed, choice, grid: the drawn values
-        names.append(name)
-        low.append(lo)
-        high.append(hi)
-        log.append(d.dist == "loguniform")
-    if not names:
-        raise ValueError(
-            f"the uncertainty box of case {controller} is empty: its parameters are all fixed, "
-            "choice or grid (give some a uniform, loguniform or normal distribution)"
-        )
-    return Box(tuple(names), np.asarray(low), np.asarray(high), np.asarray(log))
 
 
 class Search(NamedTuple):
@@ -119,7 +49,8 @@ class Search(NamedTuple):
         rollouts: forward-rollout equivalents spent (gradients counted at `gradient_cost`).
         gradient_cost: measured time of one gradient over one forward pass.
         random_values: (R, P) the random search's points (uniform in the box, log-uniform
-            on log scales; R whole batches of K); random_printed: (R,) its metric as
+            on log scales; R whole batches of K, point r run with start r mod K's other
+            draws); random_printed: (R,) its metric as
             printed (inf: diverged).
         sensitivity: (P,) ∂metric/∂p × (high - low) at the box's centre (smoothed; the
             discrete parameters at the first start's draws).
@@ -148,10 +79,13 @@ class SearchProblem(NamedTuple):
         metric: the `Metrics` field searched.
         box: the box.
         drawn: (K, P) the starts' drawn values of the box parameters.
-        args: (cases, arms, model_arm, reference) of the K starts (discrete draws applied).
+        args: (cases, arms, model_arm, reference) of the K starts: the draws of the
+            parameters outside the box applied, the box's left at the base values.
         smooth: values -> (K,) smoothed metric.
         gradient: values -> ((sum, (K,) smoothed metric), (K, P) gradient).
         printed: values -> `Metrics` with the laws and metrics as printed.
+        traces: values -> `Rollout` with records, as printed (compiled on first use).
+        key: what defines the search (settings, box, draws), to match a checkpoint.
     """
 
     controller: int
@@ -162,11 +96,17 @@ class SearchProblem(NamedTuple):
     smooth: object
     gradient: object
     printed: object
+    traces: object
+    key: str
 
     def printed_metric(self, values) -> np.ndarray:
         """(K,) the metric as printed; inf where the run diverged (the worst case there is)."""
         m = self.printed(jnp.asarray(values), *self.args)
         return np.where(np.asarray(m.diverged), np.inf, np.asarray(getattr(m, self.metric)))
+
+    def records(self, values):
+        """`Records` of the K runs at (K, P) `values`, laws and metrics as printed."""
+        return jax.device_get(self.traces(jnp.asarray(values), *self.args).records)
 
 
 def search_problem(
@@ -195,22 +135,25 @@ def search_problem(
     box = uncertainty_box(config, controller)
     sweep = config._replace(controllers=(controller,), variants=starts)
     variants = make_variants(sweep, seed)
-    batch = variant_batch(variants, np.arange(starts))
+    batch = variant_batch(variants, np.arange(starts), unapplied=box.names)
     reference = make_reference(variants.arm, sweep.sim)
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
     drawn = np.stack([batch.values[n] for n in box.names], axis=1)
     options = tuple(sorted((compiler_options or {}).items()))
     compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
-    return SearchProblem(controller, metric, box, drawn, args, *compiled)
+    key = repr((controller, metric, starts, seed, sweep.sim, box.names, drawn.tolist(),
+                box.low.tolist(), box.high.tolist()))  # fmt: skip
+    return SearchProblem(controller, metric, box, drawn, args, *compiled, key)
 
 
 @functools.lru_cache(maxsize=8)
 def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple):
-    """(smooth, gradient, printed) jitted once per program: every controller and every
+    """(smooth, gradient, printed, traces) jitted once per program: every controller and every
     call with the same box and settings reuses the compiles (the values are arguments)."""
-    smooth_metrics = _metrics_fn(sim, plant_varies, names, smooth=True)
-    smooth = lambda values, *a: getattr(smooth_metrics(values, *a), metric)
+    smooth_runs = _runs_fn(sim, plant_varies, names, smooth=True, record=False)
+    smooth = lambda values, *a: getattr(smooth_runs(values, *a).metrics, metric)
+    printed_runs = _runs_fn(sim, plant_varies, names, smooth=False, record=False)
 
     def total(values, *a):
         per_start = smooth(values, *a)
@@ -220,21 +163,22 @@ def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, opti
     return (
         jit(smooth),
         jit(jax.value_and_grad(total, has_aux=True)),
-        jit(_metrics_fn(sim, plant_varies, names, smooth=False)),
+        jit(lambda values, *a: printed_runs(values, *a).metrics),
+        jit(_runs_fn(sim, plant_varies, names, smooth=False, record=True)),
     )
 
 
-def _metrics_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth: bool):
-    """(values (K, P), cases, arms, model, reference) -> `Metrics` of the K runs."""
-    sim = dataclasses.replace(sim, smooth=smooth, record=False)
+def _runs_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth, record):
+    """(values (K, P), cases, arms, model, reference) -> the K runs' `Rollout`."""
+    sim = dataclasses.replace(sim, smooth=smooth, record=record)
     run = vmap_simulate(plant_varies)
 
-    def metrics_of(values, cases, arms, model_arm, reference):
+    def runs_of(values, cases, arms, model_arm, reference):
         for j, name in enumerate(names):
             cases, arms = apply(name, cases, arms, values[:, j])
-        return run(arms, cases, reference, sim, model_arm, None).metrics
+        return run(arms, cases, reference, sim, model_arm, None)
 
-    return metrics_of
+    return runs_of
 
 
 def worst_case_search(
@@ -245,6 +189,7 @@ def worst_case_search(
     seed: int = 0,
     free: tuple[str, ...] | None = None,
     log=None,
+    checkpoint: str | None = None,
 ) -> Search:
     """Gradient ascent of the problem's metric from its K starts, then random search over
     the same box with the same compute, and the sensitivities at the box's centre.
@@ -255,23 +200,51 @@ def worst_case_search(
         learning_rate: on the raw (sigmoid) coordinates.
         seed: of the random search.
         free: search only these box parameters (the others stay at their draws).
-        log: called with one line per iteration.
+        log: called with one line per iteration and per tenth of the random search.
+        checkpoint: an .npz path written after every step (atomically): a search
+            interrupted and called again with the same arguments resumes where it
+            stopped, and a finished one is read back, not rerun.
 
     Returns:
         `Search`.
+
+    Raises:
+        ValueError: for bad iterations, or a checkpoint of another search.
     """
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise ValueError(f"--iterations must be a positive integer, got {iterations!r}")
     tic = time.perf_counter()
     box, args, starts = problem.box, problem.args, len(problem.drawn)
+    key = repr((problem.key, iterations, learning_rate, seed, free))
+    saved = _read_checkpoint(checkpoint, key)
+    if "sensitivity" in saved:
+        return _search_from(problem, box, saved)
     mask = np.array([free is None or n in free for n in box.names], float)
-    raw = jnp.asarray(box.raw(problem.drawn))
     optimizer = optax.adam(learning_rate)
+    raw = jnp.asarray(saved.get("raw", box.raw(problem.drawn)))
+    treedef = jax.tree.structure(optimizer.init(raw))
     state = optimizer.init(raw)
+    if "raw" in saved:
+        state = jax.tree.unflatten(treedef, [jnp.asarray(saved[f"adam{i}"])
+                                             for i in range(treedef.num_leaves)])  # fmt: skip
     slope = jax.jit(lambda r: jax.jvp(box.values, (r,), (jnp.ones_like(r),))[1])  # elementwise
-    history, best, best_metric = [], np.asarray(box.values(raw)), np.full(starts, -np.inf)
-    grad_seconds = []
-    for it in range(iterations + 1):
+    history = list(saved.get("history", []))
+    best = saved.get("values", np.asarray(box.values(raw)))
+    best_metric = saved.get("best_metric", np.full(starts, -np.inf))
+    grad_seconds = list(saved.get("grad_seconds", []))
+    elapsed = float(saved.get("seconds", 0.0))
+
+    def save(**more):
+        if checkpoint is not None:
+            leaves = {f"adam{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(state))}
+            more.setdefault("seconds", elapsed + time.perf_counter() - tic)
+            _write_checkpoint(
+                checkpoint, key=key, raw=raw, history=np.asarray(history), values=best,
+                best_metric=best_metric, grad_seconds=grad_seconds, **leaves, **more,
+            )  # fmt: skip
+
+    first = len(history)
+    for it in range(first, iterations + 1):
         values = box.values(raw)
         if it == iterations:  # the last point needs only its value
             per_start = np.asarray(problem.smooth(values, *args))
@@ -279,27 +252,30 @@ def worst_case_search(
             t0 = time.perf_counter()
             (_, per_start), grad_v = problem.gradient(values, *args)
             per_start = np.asarray(per_start)
-            grad_seconds.append(time.perf_counter() - t0)
+            if it > first:  # the first gradient of a session compiles
+                grad_seconds.append(time.perf_counter() - t0)
         history.append(per_start)
         better = per_start > best_metric
         best = np.where(better[:, None], np.asarray(values), best)
         best_metric = np.where(better, per_start, best_metric)
-        if it == iterations:
-            break
-        grad_raw = grad_v * slope(raw) * mask
-        grad_raw = jnp.where(jnp.isfinite(grad_raw), grad_raw, 0.0)
-        updates, state = optimizer.update(-grad_raw, state, raw)  # ascent
-        raw = optax.apply_updates(raw, updates)
-        if log is not None:
-            log(f"case {problem.controller} iteration {it + 1}/{iterations}: {problem.metric} "
-                f"{float(np.nanmax(per_start)):.5g} (best start, smoothed)")  # fmt: skip
-    # one gradient in forward passes, both timed after their compiles
-    t0 = time.perf_counter()
-    jax.block_until_ready(problem.smooth(box.values(raw), *args))
-    forward_s = time.perf_counter() - t0
-    gradient_s = float(np.median(grad_seconds[1:])) if len(grad_seconds) > 1 else forward_s
-    cost = max(1.0, gradient_s / forward_s)
-    printed = problem.printed_metric(best)
+        if it < iterations:
+            grad_raw = grad_v * slope(raw) * mask
+            grad_raw = jnp.where(jnp.isfinite(grad_raw), grad_raw, 0.0)
+            updates, state = optimizer.update(-grad_raw, state, raw)  # ascent
+            raw = optax.apply_updates(raw, updates)
+            if log is not None:
+                log(f"case {problem.controller} iteration {it + 1}/{iterations}: {problem.metric} "
+                    f"{float(np.nanmax(per_start)):.5g} (best start, smoothed)")  # fmt: skip
+        save()
+    if "cost" in saved:
+        cost = float(saved["cost"])
+    else:  # one gradient in forward passes, both timed after their compiles
+        t0 = time.perf_counter()
+        jax.block_until_ready(problem.smooth(box.values(raw), *args))
+        forward_s = time.perf_counter() - t0
+        gradient_s = float(np.median(grad_seconds)) if grad_seconds else forward_s
+        cost = max(1.0, gradient_s / forward_s)
+    printed = saved.get("printed", problem.printed_metric(best))
     rollouts = starts * iterations * cost + starts  # the gradients and the last point
 
     budget = max(starts, starts * math.ceil(rollouts / starts))  # whole batches of K
@@ -307,13 +283,48 @@ def worst_case_search(
     points = np.asarray(box.from_unit(rng.random((budget, len(box.names))), np))
     drawn = np.tile(problem.drawn, (budget // starts, 1))
     points = np.where(mask[None, :] > 0, points, drawn)
-    random_printed = np.concatenate(
-        [problem.printed_metric(points[k : k + starts]) for k in range(0, budget, starts)]
-    )
+    random_printed = list(saved.get("random_printed", []))
+    for k in range(len(random_printed), budget, starts):
+        random_printed.extend(problem.printed_metric(points[k : k + starts]))
+        save(cost=cost, printed=printed, random_printed=np.asarray(random_printed))
+        done = k // starts + 1
+        if log is not None and done % max(1, budget // starts // 10) == 0:
+            log(f"case {problem.controller} random search: {k + starts}/{budget} rollouts")
     centre = np.tile(box.centre(), (starts, 1))
     _, grad_c = problem.gradient(jnp.asarray(centre), *args)
     sensitivity = np.asarray(grad_c)[0] * (box.high - box.low)
+    result = dict(cost=cost, printed=printed, random_printed=np.asarray(random_printed),
+                  random_values=points, rollouts=rollouts, sensitivity=sensitivity,
+                  seconds=elapsed + time.perf_counter() - tic)  # fmt: skip
+    save(**result)
+    return _search_from(problem, box, dict(history=np.asarray(history), values=best, **result))
+
+
+def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
     return Search(
-        problem.controller, box, np.asarray(history), best, printed, float(rollouts), cost,
-        points, random_printed, sensitivity, time.perf_counter() - tic,
+        problem.controller, box, np.asarray(f["history"]), np.asarray(f["values"]),
+        np.asarray(f["printed"]), float(f["rollouts"]), float(f["cost"]),
+        np.asarray(f["random_values"]), np.asarray(f["random_printed"]),
+        np.asarray(f["sensitivity"]), float(f["seconds"]),
     )  # fmt: skip
+
+
+def _read_checkpoint(path: str | None, key: str) -> dict:
+    """The arrays of a checkpoint of this search ({} if none yet)."""
+    if path is None or not os.path.exists(path):
+        return {}
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            saved = {k: f[k] for k in f.files}
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} is not a readable search checkpoint ({err}); remove it") from None
+    if str(saved.get("key")) != key:
+        raise ValueError(
+            f"{path} holds another search (other settings, box or draws): give another --out "
+            "or remove the file to start afresh"
+        )
+    return saved
+
+
+def _write_checkpoint(path: str, **arrays) -> None:
+    atomic_write(path, lambda f: np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()}))

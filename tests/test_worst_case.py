@@ -51,6 +51,14 @@ def test_the_box_holds_the_continuous_parameters(problem):
     np.testing.assert_array_equal(problem.box.high, [1.5, 1050.0])
     raw = problem.box.raw(problem.drawn)
     np.testing.assert_allclose(np.asarray(problem.box.values(raw)), problem.drawn, rtol=1e-12)
+    # The box's values are applied once, by the search: the starts' cases keep the base
+    # torque (torque_scale multiplies it), while the choice outside the box is applied.
+    cases = problem.args[0]
+    base = ja.paper_case(4).disturbance
+    for k in range(len(problem.drawn)):
+        np.testing.assert_array_equal(np.asarray(cases.disturbance.torque)[k], base.torque)
+    ratio = np.asarray(cases.disturbance.force_amplitude)[:, 0] / float(base.force_amplitude[0])
+    assert set(ratio.tolist()) <= {0.5, 1.0}
 
 
 @pytest.mark.slow
@@ -85,6 +93,83 @@ def test_search_climbs_to_the_bound_and_beats_random_search(problem):
     assert np.all(np.isfinite(both.sensitivity)) and both.sensitivity[0] > 0
 
 
+class _Stop(Exception):
+    pass
+
+
+def _stop_at(text):
+    def log(line):
+        if text in line:
+            raise _Stop(line)
+
+    return log
+
+
+@pytest.fixture(scope="module")
+def finished(problem):
+    return ja.worst_case_search(problem, iterations=3, learning_rate=1.0)
+
+
+@pytest.mark.slow
+def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, finished, tmp_path):
+    path = str(tmp_path / "search.npz")
+    run = lambda log, iterations=3: ja.worst_case_search(
+        problem, iterations=iterations, learning_rate=1.0, checkpoint=path, log=log
+    )
+    with pytest.raises(_Stop):  # killed in the ascent's second step
+        run(_stop_at("iteration 2/3"))
+    with pytest.raises(_Stop):  # and again in the random search
+        run(_stop_at("random search"))
+    with np.load(path) as f:
+        kept = f["random_printed"]
+    assert 0 < len(kept)
+    resumed = run(None)
+    # the ascent is the uninterrupted one, step for step
+    np.testing.assert_array_equal(resumed.history, finished.history)
+    np.testing.assert_array_equal(resumed.values, finished.values)
+    np.testing.assert_array_equal(resumed.printed, finished.printed)
+    # the random search kept what it had and went on over the same points
+    np.testing.assert_array_equal(resumed.random_printed[: len(kept)], kept)
+    assert len(resumed.random_printed) == len(resumed.random_values) >= resumed.rollouts - 2
+    k = len(problem.drawn)
+    np.testing.assert_array_equal(
+        problem.printed_metric(resumed.random_values[-k:]), resumed.random_printed[-k:]
+    )
+    again = run(_stop_at(""))  # finished: read back, nothing run (any log line would raise)
+    for field in ("history", "values", "printed", "random_printed", "sensitivity", "seconds"):
+        np.testing.assert_array_equal(getattr(again, field), getattr(resumed, field))
+    with pytest.raises(ValueError, match="holds another search"):
+        run(None, iterations=4)
+
+
+@pytest.mark.slow
+def test_worst_traces_are_rerun_and_plotted(problem, finished, tmp_path):
+    paths = ja.plot_worst_traces(problem, finished, str(tmp_path))
+    assert [p.rsplit("/", 1)[1] for p in paths] == [
+        "case4_worst_errors.png", "case4_worst_torques.png"
+    ]  # fmt: skip
+    records = problem.records(np.stack([finished.values[0], problem.box.centre()]))
+    tau = np.asarray(records.tau)
+    assert tau.shape[0] == 2 and np.all(np.isfinite(tau))
+    assert not np.allclose(tau[0], tau[1])  # the worst point is not the nominal one
+
+
+def test_monte_carlo_ranking_and_agreement():
+    rng = np.random.default_rng(0)
+    values = rng.random((200, 3))
+    values[:, 2] = 0.5  # held fixed
+    metric = values[:, 0] ** 3 + 0.1 * rng.random(200)  # monotone in the first alone
+    metric[::10] = np.inf  # diverged: left out
+    box = ja.Box(("a", "b", "c"), np.zeros(3), np.ones(3), np.zeros(3, bool))
+    search = ja.Search(4, box, np.zeros((2, 1)), values[:1], metric[:1], 1.0, 1.0,
+                       values, metric, np.array([0.0, 2.0, 1.0]), 0.0)  # fmt: skip
+    rho = ja.monte_carlo_correlation(search)
+    assert rho[0] > 0.9 and abs(rho[1]) < 0.2 and rho[2] == 0.0
+    sentence = ja.agreement(search, top=1)
+    assert "by gradient: b" in sentence and "by Monte Carlo: a" in sentence
+    assert sentence.endswith("in both: none.")
+
+
 EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"
 
 
@@ -95,6 +180,7 @@ EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"
         (CONFIG, ["--starts", "0"], "--starts must be a positive integer"),
         (CONFIG, ["--iterations", "-1"], "--iterations must be a positive integer"),
         (EMPTY, [], "box of case 4 is empty"),
+        (CONFIG, ["--cases", "3"], "--cases [3] not among the config's"),
     ],
 )
 def test_bad_input_is_one_line_before_compiling(tmp_path, capsys, text, argv, named):
