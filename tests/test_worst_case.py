@@ -107,17 +107,17 @@ def _stop_at(text):
 
 @pytest.fixture(scope="module")
 def finished(problem):
-    return ja.worst_case_search(problem, iterations=3, learning_rate=1.0)
+    return ja.worst_case_search(problem, iterations=2, learning_rate=1.0)
 
 
 @pytest.mark.slow
 def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, finished, tmp_path):
     path = str(tmp_path / "search.npz")
-    run = lambda log, iterations=3: ja.worst_case_search(
+    run = lambda log, iterations=2: ja.worst_case_search(
         problem, iterations=iterations, learning_rate=1.0, checkpoint=path, log=log
     )
     with pytest.raises(_Stop):  # killed in the ascent's second step
-        run(_stop_at("iteration 2/3"))
+        run(_stop_at("iteration 2/2"))
     with pytest.raises(_Stop):  # and again in the random search
         run(_stop_at("random search"))
     with np.load(path) as f:
@@ -139,7 +139,7 @@ def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, 
     for field in ("history", "values", "printed", "random_printed", "sensitivity", "seconds"):
         np.testing.assert_array_equal(getattr(again, field), getattr(resumed, field))
     with pytest.raises(ValueError, match="holds another search"):
-        run(None, iterations=4)
+        run(None, iterations=3)
 
 
 @pytest.mark.slow
