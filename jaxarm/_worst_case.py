@@ -222,8 +222,8 @@ def worst_case_search(
     mask = np.array([free is None or n in free for n in box.names], float)
     optimizer = optax.adam(learning_rate)
     raw = jnp.asarray(saved.get("raw", box.raw(problem.drawn)))
-    treedef = jax.tree.structure(optimizer.init(raw))
     state = optimizer.init(raw)
+    treedef = jax.tree.structure(state)
     if "raw" in saved:
         state = jax.tree.unflatten(treedef, [jnp.asarray(saved[f"adam{i}"])
                                              for i in range(treedef.num_leaves)])  # fmt: skip
