@@ -43,6 +43,13 @@ def write_text(path: str, text: str) -> str:
     return atomic_write(path, lambda f: f.write(data))
 
 
+def write_npz(path: str, **arrays) -> str:
+    """Named arrays to an uncompressed .npz at `path`, atomically."""
+    return atomic_write(
+        path, lambda f: np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()})
+    )
+
+
 def _cell(x) -> str:
     if isinstance(x, str):
         return x
@@ -245,9 +252,7 @@ def write_chunk(chunk_dir: str, rows: np.ndarray, metrics: Metrics, identity: st
     """The runs' metrics as chunks/runs-FIRST-LAST.npz, tagged with the sweep id."""
     path = os.path.join(chunk_dir, f"runs-{rows[0]:08d}-{rows[-1]:08d}.npz")
     arrays = {field: np.asarray(getattr(metrics, field)) for field in Metrics._fields}
-    return atomic_write(
-        path, lambda f: np.savez(f, rows=rows, sweep_id=np.asarray(identity), **arrays)
-    )
+    return write_npz(path, rows=rows, sweep_id=identity, **arrays)
 
 
 def _owners(chunk_dir: str, runs: int) -> tuple[np.ndarray, list[str]]:

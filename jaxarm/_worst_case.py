@@ -29,7 +29,7 @@ from ._box import Box, uncertainty_box
 from ._closed_loop import SimConfig, vmap_simulate
 from ._params import apply
 from ._path import make_reference
-from ._store import atomic_write
+from ._store import write_npz
 from ._sweep_config import SweepConfig
 from ._variants import make_variants, variant_batch
 
@@ -238,7 +238,7 @@ def worst_case_search(
         if checkpoint is not None:
             leaves = {f"adam{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(state))}
             more.setdefault("seconds", elapsed + time.perf_counter() - tic)
-            _write_checkpoint(
+            write_npz(
                 checkpoint, key=key, raw=raw, history=np.asarray(history), values=best,
                 best_metric=best_metric, grad_seconds=grad_seconds, **leaves, **more,
             )  # fmt: skip
@@ -324,7 +324,3 @@ def _read_checkpoint(path: str | None, key: str) -> dict:
             "or remove the file to start afresh"
         )
     return saved
-
-
-def _write_checkpoint(path: str, **arrays) -> None:
-    atomic_write(path, lambda f: np.savez(f, **{k: np.asarray(v) for k, v in arrays.items()}))
