@@ -166,8 +166,8 @@ def plot_worst_traces(problem, search: Search, out_dir: str) -> list[str]:
         return []
     worst = int(np.argmax(np.where(finite, metric, -np.inf)))
     method = "gradient" if worst < len(search.values) else "random search"
-    # Each of the K slots runs its own start's draws (discrete parameters, the network's
-    # initial weights), so the worst point is rerun in the slot that found it.
+    # Each of the K slots runs its own start's draws of the parameters outside the box
+    # (choice, grid), so the worst point is rerun in the slot that found it.
     starts = len(problem.drawn)
     slot = worst % starts
     values = np.array(problem.drawn, float)
