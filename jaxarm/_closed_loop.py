@@ -277,10 +277,7 @@ def simulate(
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
     plant, model = _plant_and_model(arm, model_arm, config)
-    rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)[0]
-    signals = lambda t, x, k: _loop_dynamics(
-        plant, model, case, config, fs0, (t, (reference.q[k], reference.qd[k], reference.qdd[k])), x
-    )[1]
+    rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
 
     r, sub = config.num_records, config.substeps
 
@@ -298,12 +295,12 @@ def simulate(
     )
 
     def inner(state, u):
-        return rk4_step(rhs, state, h, u), None
+        return rk4_step(rhs, state, h, u, has_aux=True)
 
-    def sample(acc, state, k):
-        """Metrics and the record at grid index k (a record instant)."""
+    def sample(acc, state, sig_k, k):
+        """Metrics and the record at grid index k (a record instant), whose signals
+        `sig_k` are those of the first RK4 stage from it (no extra evaluation)."""
         t = reference.time[k]
-        sig_k = signals(t, state, k)
         error = sig_k.position - reference.position[k]
         acc = _metrics.accumulate(
             acc, smoothing, config.settle_tolerance, onset, t, error,
@@ -317,24 +314,28 @@ def simulate(
 
     @jax.checkpoint
     def outer(carry, u):
+        """Record k's instant and the steps to the next: the record comes first,
+        from the signals of the first step's first stage."""
         state, acc, k = carry
-        state, _ = jax.lax.scan(inner, state, u)
+        next_state, signals = jax.lax.scan(inner, state, u)
+        acc, record = sample(acc, state, jax.tree.map(lambda a: a[0], signals), k)
         k = k + 2 * sub
-        acc, record = sample(acc, state, k)
         if progress is not None:
             jax.lax.cond(
                 (k // (2 * sub)) % PROGRESS_EVERY == 0,
                 lambda: report_progress(progress, reference.time[k]),
                 lambda: None,
             )
-        return (state, acc, k), record if config.record else None
+        return (next_state, acc, k), record if config.record else None
 
-    tau0 = signals(reference.time[0], state0, 0).tau  # TV(τ) starts from τ(0)
-    acc0, first = sample(_metrics.start(tau0), state0, 0)
     with jax.named_scope("closed_loop_scan"):
-        (_, acc, _), records = jax.lax.scan(outer, (state0, acc0, 0), stages)
+        (state, acc, _), records = jax.lax.scan(outer, (state0, _metrics.start(dtype), 0), stages)
+    # The last record: its instant starts no step, so its signals are evaluated here.
+    k = 2 * sub * r
+    last_inputs = (reference.time[k], (reference.q[k], reference.qd[k], reference.qdd[k]))
+    acc, last = sample(acc, state, rhs(last_inputs, state)[1], k)
     if config.record:
-        records = jax.tree.map(lambda a, b: jnp.concatenate([a[None], b]), first, records)
+        records = jax.tree.map(lambda a, b: jnp.concatenate([a, b[None]]), records, last)
     return Rollout(records, _metrics.finish(acc, config.divergence_bound, onset, r + 1))
 
 

@@ -95,6 +95,7 @@ class Accumulator(NamedTuple):
         variation: Σ ‖τ_k - τ_{k-1}‖₁, N m.
         last_tau: (6,) τ at the previous record, N m.
         finite: bool, no NaN or inf so far.
+        first: bool, no record yet (TV(τ) starts at the first record's τ).
     """
 
     sq_error: jax.Array
@@ -106,14 +107,16 @@ class Accumulator(NamedTuple):
     variation: jax.Array
     last_tau: jax.Array
     finite: jax.Array
+    first: jax.Array
 
 
-def start(tau0: jax.Array) -> Accumulator:
-    """The accumulator before the first record; TV(τ) starts from τ(0) = `tau0`."""
-    zero = jnp.zeros((), tau0.dtype)
+def start(dtype) -> Accumulator:
+    """The accumulator before the first record."""
+    zero = jnp.zeros((), dtype)
     return Accumulator(
-        jnp.zeros(3, tau0.dtype), zero, zero, zero, zero, zero, zero, tau0, jnp.array(True)
-    )
+        jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, jnp.zeros(6, dtype),
+        jnp.array(True), jnp.array(True),
+    )  # fmt: skip
 
 
 def accumulate(
@@ -158,9 +161,10 @@ def accumulate(
         ),
         last_violation=jnp.where(after & (norm > settle_tolerance), t, acc.last_violation),
         peak_torque=peak,
-        variation=acc.variation + variation,
+        variation=acc.variation + jnp.where(acc.first, 0.0, variation),
         last_tau=tau,
         finite=acc.finite & jnp.all(jnp.isfinite(error)) & jnp.all(jnp.isfinite(tau)),
+        first=jnp.array(False),
     )
 
 
