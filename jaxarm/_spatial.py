@@ -20,15 +20,26 @@ import jax
 import jax.numpy as jnp
 
 
+def parts(x: jax.Array, axis: int = -1) -> tuple[jax.Array, ...]:
+    """The entries of `x` along a short static `axis`, that axis dropped.
+
+    One `split`, not a slice per entry: a gradient transposes a split into one
+    concatenate, and each slice into a zero-padded array of the full shape.
+    """
+    pieces = jax.lax.split(x, (1,) * x.shape[axis], axis=axis)
+    return tuple(jnp.squeeze(p, axis) for p in pieces)
+
+
 def cross(a: jax.Array, b: jax.Array) -> jax.Array:
     """a x b over the last axis (size 3); leading axes broadcast."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    a0, a1, a2 = parts(a)
+    b0, b1, b2 = parts(b)
     return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def dot(a: jax.Array, b: jax.Array) -> jax.Array:
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    (a0, a1, a2), (b0, b1, b2) = parts(a), parts(b)
+    return a0 * b0 + a1 * b1 + a2 * b2
 
 
 def add_up(x: jax.Array, axis: int) -> jax.Array:
@@ -38,35 +49,38 @@ def add_up(x: jax.Array, axis: int) -> jax.Array:
     axes ran slower than adds that fuse with their neighbours (forward_dynamics at
     batch 1024: 6.6 against 5.4 µs per state).
     """
-    total = jax.lax.index_in_dim(x, 0, axis, keepdims=False)
-    for i in range(1, x.shape[axis]):
-        total = total + jax.lax.index_in_dim(x, i, axis, keepdims=False)
-    return total
+    first, *rest = parts(x, axis)
+    for term in rest:
+        first = first + term
+    return first
 
 
 def matvec(m: jax.Array, x: jax.Array) -> jax.Array:
     """m x for (..., 3, 3) m and (..., 3) x."""
-    return m[..., 0] * x[..., 0, None] + m[..., 1] * x[..., 1, None] + m[..., 2] * x[..., 2, None]
+    (m0, m1, m2), (x0, x1, x2) = parts(m), parts(x[..., None, :])
+    return m0 * x0 + m1 * x1 + m2 * x2
 
 
 def matvec_t(m: jax.Array, x: jax.Array) -> jax.Array:
     """mᵀ x for (..., 3, 3) m and (..., 3) x."""
-    return (
-        m[..., 0, :] * x[..., 0, None]
-        + m[..., 1, :] * x[..., 1, None]
-        + m[..., 2, :] * x[..., 2, None]
-    )
+    (m0, m1, m2), (x0, x1, x2) = parts(m, -2), parts(x[..., None, :])
+    return m0 * x0 + m1 * x1 + m2 * x2
 
 
 def matmul(a: jax.Array, b: jax.Array) -> jax.Array:
     """a b for (..., 3, 3) matrices."""
-    return sum(a[..., :, k, None] * b[..., None, k, :] for k in range(3))
+    (a0, a1, a2), (b0, b1, b2) = parts(a), parts(b, -2)
+    return (
+        a0[..., :, None] * b0[..., None, :]
+        + a1[..., :, None] * b1[..., None, :]
+        + (a2[..., :, None] * b2[..., None, :])
+    )
 
 
 def skew(p: jax.Array) -> jax.Array:
     """(..., 3, 3) [p]x, with [p]x y = p x y."""
-    zero = jnp.zeros_like(p[..., 0])
-    p0, p1, p2 = p[..., 0], p[..., 1], p[..., 2]
+    p0, p1, p2 = parts(p)
+    zero = jnp.zeros_like(p0)
     rows = [
         jnp.stack([zero, -p2, p1], axis=-1),
         jnp.stack([p2, zero, -p0], axis=-1),
