@@ -1,7 +1,22 @@
-import jax
-import pytest
+import os
+import shutil
+import tempfile
 
-import jaxarm as ja
+# One XLA compilation cache for the whole run, shared by the xdist workers and the
+# processes the tests start (CLI runs, notebook kernels), which inherit the variable:
+# a restarted sweep process reads what the first one compiled. JAXARM_TEST_CACHE=DIR
+# keeps the cache between runs (a warm rerun compiles almost nothing). Set before
+# jax is imported, which reads it then.
+_OWN_CACHE = "JAX_COMPILATION_CACHE_DIR" not in os.environ
+if _OWN_CACHE:
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = os.environ.get(
+        "JAXARM_TEST_CACHE"
+    ) or tempfile.mkdtemp(prefix="jaxarm-xla-cache-")
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+import jaxarm as ja  # noqa: E402
 
 # float64 is switched on by the tests, the CLI and the notebooks, never at import.
 jax.config.update("jax_enable_x64", True)
@@ -22,3 +37,9 @@ def tuning_setup(arm):
         return config, ja.make_reference(arm, config)
 
     return make
+
+
+def pytest_unconfigure(config):
+    """The controller removes the run's cache (workers leave it to the controller)."""
+    if _OWN_CACHE and "JAXARM_TEST_CACHE" not in os.environ and not hasattr(config, "workerinput"):
+        shutil.rmtree(os.environ["JAX_COMPILATION_CACHE_DIR"], ignore_errors=True)
