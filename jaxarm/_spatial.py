@@ -6,10 +6,10 @@ A spatial inertia is the three blocks (A, B, D) of the symmetric 6x6 matrix
 [[A, B], [Bᵀ, D]] that maps (ω, v) to (n, f). Leading axes broadcast, so one call
 serves several inertias or wrenches at once.
 
-Every product is written out as elementwise multiplies and adds of slices, neither
-a `dot` nor a reduction over a size-3 axis: under `vmap` these fuse with their
-neighbours into loops over the batch, where batched 3x3 `dot`s become many tiny
-matrix calls and size-3 reductions vectorise poorly on XLA:CPU.
+Every product is written out as elementwise multiplies and adds of components
+(`parts`), neither a `dot` nor a reduction over a size-3 axis: under `vmap` these
+fuse with their neighbours into loops over the batch, where batched 3x3 `dot`s
+become many tiny matrix calls and size-3 reductions vectorise poorly on XLA:CPU.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def dot(a: jax.Array, b: jax.Array) -> jax.Array:
 
 
 def add_up(x: jax.Array, axis: int) -> jax.Array:
-    """Σ of `x` over a short static `axis`, as a chain of adds of slices.
+    """Σ of `x` over a short static `axis`, as a chain of adds of its `parts`.
 
     Not `jnp.sum`: XLA:CPU hands reductions to YNNPACK kernels, which on these small
     axes ran slower than adds that fuse with their neighbours (forward_dynamics at
@@ -73,7 +73,7 @@ def matmul(a: jax.Array, b: jax.Array) -> jax.Array:
     return (
         a0[..., :, None] * b0[..., None, :]
         + a1[..., :, None] * b1[..., None, :]
-        + (a2[..., :, None] * b2[..., None, :])
+        + a2[..., :, None] * b2[..., None, :]
     )
 
 
