@@ -6,7 +6,9 @@ differentiation (a linearization and a reverse pass per evaluation). It agrees w
 Pinocchio to 1e-15 and conserves energy; the package's own functions
 (`jaxarm.plant_terms`, `jaxarm.mass_matrix`, ...) use the recursive algorithms and
 are tested against these, term by term. Select it in a closed loop with
-`SimConfig(dynamics="autodiff")`.
+`SimConfig(dynamics="autodiff")`. `adaptation_by_vjp` is the adaptive laws
+(25)-(27) with the network's derivatives by autodiff, the oracle of the closed form
+the controller uses.
 """
 
 from ._dynamics import coriolis_matrix as coriolis_matrix
@@ -20,3 +22,4 @@ from ._hydro import drag_torque as drag_torque
 from ._hydro import hydrodynamic_torque as hydrodynamic_torque
 from ._plant import forward_dynamics as forward_dynamics
 from ._plant import plant_terms as plant_terms
+from ._wavelet import adaptation_by_vjp as adaptation_by_vjp
