@@ -275,17 +275,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _say_error(line: str) -> None:
+    # One write with its newline, so that other writers on the same pipe (gloo's C++ log
+    # in a multi-process sweep) cannot land inside the line.
+    sys.stderr.write(line + "\n")
+    sys.stderr.flush()
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     _enable_x64()
     try:
         return args.run(args)
     except ValueError as err:  # bad input: say what, no traceback
-        print(f"jaxarm {args.command}: error: {err}", file=sys.stderr)
+        _say_error(f"jaxarm {args.command}: error: {err}")
         return 2
     except OSError as err:  # a path that cannot be read or written: name it
         where = f"{err.filename}: " if err.filename else ""
-        print(f"jaxarm {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        _say_error(f"jaxarm {args.command}: error: {where}{err.strerror or err}")
         return 2
     except KeyboardInterrupt:
         print(f"\njaxarm {args.command}: interrupted", file=sys.stderr)

@@ -6,6 +6,7 @@ Each test starts real `jaxarm sweep` processes; the compiles use XLA optimisatio
 """
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -100,7 +101,9 @@ def test_a_process_with_another_seed_is_refused_by_both(tmp_path):
     codes, outputs = finish(pair(tmp_path / "sweep", seeds=("0", "1")))
     assert codes == [2, 2], outputs
     for text in outputs:
-        errors = [line for line in text.splitlines() if line.startswith("jaxarm sweep: error:")]
-        assert len(errors) == 1 and "process(es) [1]" in errors[0], text
+        # Gloo's C++ log shares the pipe and may split a line around ours, so search the
+        # text, not its lines: the error is one write, hence contiguous.
+        errors = re.findall(r"jaxarm sweep: error: (.*)", text)
+        assert len(errors) == 1 and errors[0].startswith("process(es) [1] "), text
         assert "Traceback" not in text
     assert not (tmp_path / "sweep").exists()
