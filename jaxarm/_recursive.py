@@ -1,8 +1,10 @@
 """The plant by recursive spatial algebra, with the water folded into the links.
 
 One kinematic sweep from the base to the tool gives every link's twist, in that
-link's own frame; every link's wrench is then summed into the joints that carry it
-(Newton-Euler), and a composite-rigid-body pass gives the inertia matrices.
+link's own frame, and its placement in the base frame; every link's wrench, moved to
+the base origin, is then summed into the joints that carry it (Newton-Euler), and the
+composite inertias, each link's inertia moved to the base origin and summed from the
+tool inward, give the inertia matrices (composite rigid bodies).
 Nothing here is differentiated inside: the terms are first-order
 functions of (q, q̇), so a gradient through a rollout is first order too.
 
@@ -47,6 +49,8 @@ from ._spatial import (
     matmul,
     matvec,
     motion_cross,
+    rigid_to_parent,
+    suffix_sums,
 )
 from ._spatial_arm import LinkCylinders, SpatialArm, spatial_arm
 
@@ -119,9 +123,10 @@ _STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
 
 
 def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
-    """The outward and composite recursions, each a `lax.scan` over the links (compiled
-    once, not six times: unrolled, the gradient of the sweep compiled much slower),
-    and the inward sums of every wrench into every joint, vectorised over all pairs."""
+    """The outward recursion, a `lax.scan` over the links (compiled once, not six
+    times: unrolled, the gradient of the sweep compiled much slower), then, for all
+    links at once in the base frame, the inward sums of the wrenches into the joints
+    and the composite inertias."""
     dtype = q.dtype
     z = jnp.asarray([0.0, 0.0, 1.0], dtype)
     rot = _joint_rotations(sp, q)
@@ -155,46 +160,46 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
         up = world_r[:, 2, :]  # world z in each link frame
         wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
 
-    axes, origins = world_r[:, :, 2], world_o  # (6, 3): joint axes and origins
+    # Joint i's unit twist about the base origin, (z_i, o_i x z_i), in the base frame.
+    axes = world_r[:, :, 2]  # (6, 3)
+    axis_moments = cross(world_o, axes)
 
-    def joint_shares(n, f):
-        """S_iᵀ w_k for wrenches (n, f) (..., 6 links k, 3) about origin k in link k's
-        frame: z_i · N_k + (z_i x (o_k - o_i)) · F_k in the base frame, shape (..., i, k)."""
-        n_world, f_world = matvec(world_r, n), matvec(world_r, f)
-        lever = cross(axes[:, None, :], origins[None, :, :] - origins[:, None, :])  # (i, k, 3)
-        return dot(axes[:, None, :], n_world[..., None, :, :]) + dot(
-            lever, f_world[..., None, :, :]
-        )
+    def to_base(n, f):
+        """Wrenches (..., 6 links k, 3) about origin k in link k's frame -> base axes,
+        about the base origin, where wrenches of different links add."""
+        f_base = matvec(world_r, f)
+        return matvec(world_r, n) + cross(world_o, f_base), f_base
 
-    upper_mask = jnp.asarray(_UPPER, dtype)  # [i, k] = 1 where joint i carries link k
+    def joint_power(n, f):
+        """S_iᵀ w for base-origin wrenches (n, f) (..., 6 joints i, 3): shape (..., i)."""
+        return dot(axes, n) + dot(axis_moments, f)
 
-    with jax.named_scope("backward_sweep"):  # τ_i = Σ_{k >= i} S_iᵀ w_k, all at once
-        torques = add_up(joint_shares(wrench_n, wrench_f) * upper_mask, -1)
-
-    # The composite pass carries links k+1..5, moved into frame k by link k+1's
-    # transform; link 5 has no child (the identity on a zero carry).
-    child_rot = jnp.concatenate([rot[1:], jnp.eye(3, dtype=dtype)[None]])
-    child_offset = jnp.concatenate([sp.offset[1:], jnp.zeros((1, 3), dtype)])
-
-    def composite_pass(composite, link):
-        # Composite inertias (rigid, added) of links k..5 about origin k, and their
-        # column Ic_k z = (A[:, 2], Bᵀ z = B[2, :]): the wrench that q̈_k = 1 needs.
-        inertia, r_child, offset_child = link
-        composite = inertia + Transform(r_child, offset_child).inertia_to_parent(composite)
-        return composite, (composite.a[:, :, 2], composite.b[:, 2, :])
+    with jax.named_scope("backward_sweep"):  # τ_i = S_iᵀ Σ_{k >= i} w_k
+        torques = joint_power(*(suffix_sums(x, -2) for x in to_base(wrench_n, wrench_f)))
 
     with jax.named_scope("composite_inertia"):
-        per_link = Inertia(  # (6 links, 2, 3, 3): rigid, added
-            *(jnp.stack([r, a], axis=1) for r, a in zip(sp.rigid, sp.added, strict=True))
+        # Composite-rigid-body in the base frame about the base origin: each link's
+        # inertia is moved there once, all links at once, and the composite of links
+        # k..5 is then a plain suffix sum (no sequential pass, no per-link transform
+        # of a running composite). The rigid part moves as (mass, first moment,
+        # rotational block), much cheaper than a general symmetric 6x6.
+        base = Transform(world_r, world_o)
+        first, rotational = rigid_to_parent(base, sp.mass, sp.first_moment, sp.rigid.a)
+        added = base.inertia_to_parent(sp.added)
+        mass_c, first_c, rot_c = (suffix_sums(x, 0) for x in (sp.mass, first, rotational))
+        added_c = Inertia(*(suffix_sums(x, 0) for x in added))
+        # Ic_j S_j, the wrench that q̈_j = 1 needs, for the rigid and the added parts.
+        rigid_n = matvec(rot_c, axes) + cross(first_c, axis_moments)
+        rigid_f = cross(axes, first_c) + mass_c[:, None] * axis_moments
+        added_n, added_f = added_c.apply(axes, axis_moments)
+        col_n = jnp.stack([rigid_n, added_n])  # (2, 6 j, 3)
+        col_f = jnp.stack([rigid_f, added_f])
+        # M[i, j] = S_iᵀ Ic_j S_j for i <= j, every pair at once.
+        upper = joint_power(col_n[..., :, None, :], col_f[..., :, None, :])  # (2, j, i)
+        upper = jnp.swapaxes(upper, -1, -2)
+        mass = upper * jnp.asarray(_UPPER, dtype) + jnp.swapaxes(
+            upper * jnp.asarray(_STRICT_UPPER, dtype), -1, -2
         )
-        zero_inertia = Inertia(*(jnp.zeros_like(x[0]) for x in per_link))
-        _, (col_n, col_f) = jax.lax.scan(
-            composite_pass, zero_inertia, (per_link, child_rot, child_offset), reverse=True
-        )  # (6, 2, 3) in the link frames
-        # M[i, j] = S_iᵀ Ic_j z_j for i <= j, every pair at once.
-        upper = joint_shares(jnp.swapaxes(col_n, 0, 1), jnp.swapaxes(col_f, 0, 1))
-        strict = jnp.asarray(_STRICT_UPPER, dtype)
-        mass = upper * upper_mask + jnp.swapaxes(upper * strict, -1, -2)
     return _Sweep(world_r, world_o, torques, mass)
 
 

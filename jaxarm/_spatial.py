@@ -55,6 +55,16 @@ def add_up(x: jax.Array, axis: int) -> jax.Array:
     return first
 
 
+def suffix_sums(x: jax.Array, axis: int) -> jax.Array:
+    """x_k + x_{k+1} + ... + x_last along a short static `axis` (a reversed cumulative
+    sum, written as adds of `parts` for the reason given in `add_up`)."""
+    pieces = parts(x, axis)
+    sums = [pieces[-1]]
+    for piece in reversed(pieces[:-1]):
+        sums.append(piece + sums[-1])
+    return jnp.stack(sums[::-1], axis=axis)
+
+
 def matvec(m: jax.Array, x: jax.Array) -> jax.Array:
     """m x for (..., 3, 3) m and (..., 3) x."""
     (m0, m1, m2), (x0, x1, x2) = parts(m), parts(x[..., None, :])
@@ -119,6 +129,11 @@ def rigid_inertia(mass: jax.Array, com: jax.Array, inertia_com: jax.Array) -> In
     return Inertia(inertia_com - m * matmul(c, c), m * c, m * eye)
 
 
+def outer(a: jax.Array, b: jax.Array) -> jax.Array:
+    """(..., 3, 3) a bᵀ."""
+    return a[..., :, None] * b[..., None, :]
+
+
 def motion_cross(w, v, w2, v2):
     """(ω, v) x (ω₂, v₂) = (ω x ω₂, ω x v₂ + v x ω₂)."""
     return cross(w, w2), cross(w, v2) + cross(v, w2)
@@ -133,8 +148,8 @@ class Transform(NamedTuple):
     """Placement of a child frame in its parent: rotation and origin offset.
 
     Attributes:
-        rotation: (3, 3) the child's axes in the parent frame.
-        offset: (3,) the child's origin in the parent frame.
+        rotation: (..., 3, 3) the child's axes in the parent frame.
+        offset: (..., 3) the child's origin in the parent frame.
     """
 
     rotation: jax.Array
@@ -159,3 +174,28 @@ class Transform(NamedTuple):
             b=b + pd,
             d=d,
         )
+
+
+def rigid_to_parent(tf: Transform, mass, first_moment, rotational):
+    """A rigid body's inertia about the child's origin, about the parent's, in its axes.
+
+    A rigid body's spatial inertia is [[A, [h]x], [-[h]x, m 1]] (h = m c the first
+    moment), so only (h, A) move, with [x]x[y]x = y xᵀ - (x·y) 1 in place of 3x3
+    products: A' = R A Rᵀ - p h'ᵀ - h' pᵀ + (2 h'·p + m |p|²) 1 - m p pᵀ, h' = R h.
+
+    Args:
+        tf: the child's placement in the parent.
+        mass: (...) the body's mass.
+        first_moment: (..., 3) h about the child's origin, child axes.
+        rotational: (..., 3, 3) A about the child's origin, child axes.
+
+    Returns:
+        (first moment (..., 3), rotational block (..., 3, 3)) about the parent's origin.
+    """
+    r, p = tf.rotation, tf.offset
+    h = matvec(r, first_moment)
+    a = matmul(matmul(r, rotational), jnp.swapaxes(r, -1, -2))
+    diagonal = (2 * dot(h, p) + mass * dot(p, p))[..., None, None]
+    eye = jnp.eye(3, dtype=p.dtype)
+    a = a - outer(p, h) - outer(h, p) + diagonal * eye - mass[..., None, None] * outer(p, p)
+    return h + mass[..., None] * p, a
