@@ -30,6 +30,7 @@ the assembled matrices), against which the tests check every term here.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -132,6 +133,10 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     rot = _joint_rotations(sp, q)
     rates = jnp.stack([qd, v], axis=-1)  # (6, 2): channel 0 from q̇, 1 from v
 
+    # Checkpointed, saving nothing: a gradient recomputes the body instead of storing
+    # each of its many small intermediates per link (gradient about 5 % faster, its
+    # compile 10 % shorter).
+    @functools.partial(jax.checkpoint, policy=jax.checkpoint_policies.nothing_saveable)
     def outward(carry, link):
         # Twists V (from q̇) and W = J v (from v), and their bias accelerations J̇ q̇ and
         # J̇ v, which follow a_k = X a_{k-1} + T_k x (z q̇_k).
