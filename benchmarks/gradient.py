@@ -10,6 +10,11 @@ on a faster machine. Memory is XLA's own account of the compiled gradient
 scan keeps one loop state per record, so memory grows linearly with the horizon: the
 horizon table gives the slope. `--dynamics` runs the timing rows with each plant, the
 package's recursive one and the autodiff oracle, side by side.
+
+The floor table: a scan of RK4 steps of case 4's closed loop (smooth, recursive
+plant) against a scan that also takes each step's vjp (`jax.vjp`, cotangent ones)
+and sums it: what any reverse pass built from the autodiffed step costs at least
+(one forward and one vjp per step), with no checkpointing and no stacked residuals.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ def main() -> None:
     parser.add_argument("--batches", default="1,16,64")
     parser.add_argument("--norm-horizons", default="5,10,20,40")
     parser.add_argument("--dynamics", default="recursive,autodiff")
+    parser.add_argument("--floor-batches", default="1,16,64")
     args = parser.parse_args()
     arm = ja.paper_arm()
     weights = ja.LossWeights()
@@ -81,6 +87,12 @@ def main() -> None:
     for horizon in [float(x) for x in args.norm_horizons.split(",")]:
         norm, mib = gradient_norm(arm, horizon, names, weights, scale)
         print(f"| {horizon:g} | {norm:.4g} | {mib:.1f} |")
+    steps = round(args.horizon / 0.01)
+    print(f"\nfloor: {steps} RK4 steps, alone and each with its vjp (no checkpoint)\n")
+    print("| batch | steps (s) | steps + their vjps (s) | ratio |\n|---|---|---|---|")
+    for b in (int(x) for x in args.floor_batches.split(",")):
+        plain, with_vjp = step_vjp_floor(arm, b, steps)
+        print(f"| {b} | {plain:.2f} | {with_vjp:.2f} | {with_vjp / plain:.1f} |")
 
 
 def compiled_mib(compiled) -> float:
@@ -98,6 +110,48 @@ def gradient_norm(arm, horizon, names, weights, scale):
     grads = grad(raw)
     norm = float(jnp.sqrt(sum(jnp.sum(g**2) for g in jax.tree.leaves(grads))))
     return norm, compiled_mib(grad)
+
+
+def step_vjp_floor(arm, batch, steps):
+    """(s, s): best of three runs of `steps` RK4 steps of case 4, and of the same steps
+    each followed by its vjp with respect to the case and the state."""
+    config = ja.SimConfig(horizon=steps * 0.01, path_duration=1000.0, smooth=True)
+    reference = ja.make_reference(arm, config)
+    case = ja.paper_case(4)
+    state = ja.initial_state(arm, case, reference)
+    fs0 = jnp.zeros(6, state.q.dtype)
+    inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
+
+    def step(case, x):
+        rhs = lambda u, y: ja.loop_dynamics(arm, case, config, fs0, u, y)[0]
+        return ja.rk4_step(rhs, x, config.step, (inputs,) * 3)
+
+    def plain(case, x):
+        return jax.lax.scan(lambda y, _: (step(case, y), None), x, None, length=steps)[0]
+
+    def with_vjp(case, x):
+        def body(carry, _):
+            y, total = carry
+            y_next, pull = jax.vjp(step, case, y)
+            d_case, _ = pull(jax.tree.map(jnp.ones_like, y_next))
+            return (y_next, jax.tree.map(jnp.add, total, d_case)), None
+
+        zero = jax.tree.map(jnp.zeros_like, case)
+        return jax.lax.scan(body, (x, zero), None, length=steps)[0]
+
+    cases = ja.stack([case] * batch)
+    states = ja.stack([state] * batch)
+    best = []
+    for f in (plain, with_vjp):
+        compiled = jax.jit(jax.vmap(f)).lower(cases, states).compile()
+        jax.block_until_ready(compiled(cases, states))
+        runs = []
+        for _ in range(3):
+            tic = time.perf_counter()
+            jax.block_until_ready(compiled(cases, states))
+            runs.append(time.perf_counter() - tic)
+        best.append(min(runs))
+    return tuple(best)
 
 
 if __name__ == "__main__":
