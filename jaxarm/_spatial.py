@@ -160,20 +160,20 @@ class Transform(NamedTuple):
         return matvec_t(self.rotation, w), matvec_t(self.rotation, v + cross(w, self.offset))
 
     def inertia_to_parent(self, inertia: Inertia) -> Inertia:
-        """Xᵀ I X: an inertia about the child's origin, about the parent's (CRBA)."""
+        """Xᵀ I X: an inertia about the child's origin, about the parent's (CRBA).
+
+        Rotated blocks A, B, D and p = offset give A - B[p] + [p]Bᵀ - [p]D[p],
+        B + [p]D and D; each product with [p] is a cross product per row (row i of
+        M[p] is m_i x p), and [p]Bᵀ = -(B[p])ᵀ, [p]D = -(D[p])ᵀ as D is symmetric.
+        """
         r = self.rotation
         rt = jnp.swapaxes(r, -1, -2)
-        a = matmul(matmul(r, inertia.a), rt)
-        b = matmul(matmul(r, inertia.b), rt)
-        d = matmul(matmul(r, inertia.d), rt)
-        p = skew(self.offset)
-        pd = matmul(p, d)
-        bt = jnp.swapaxes(b, -1, -2)
-        return Inertia(
-            a=a - matmul(b, p) + matmul(p, bt) - matmul(pd, p),
-            b=b + pd,
-            d=d,
-        )
+        a, b, d = (matmul(matmul(r, x), rt) for x in inertia)
+        p = self.offset[..., None, :]
+        t = lambda x: jnp.swapaxes(x, -1, -2)
+        bp = cross(b, p)
+        pd = -t(cross(d, p))
+        return Inertia(a=a - bp - t(bp) - cross(pd, p), b=b + pd, d=d)
 
 
 def rigid_to_parent(tf: Transform, mass, first_moment, rotational):
