@@ -87,6 +87,11 @@ def matmul(a: jax.Array, b: jax.Array) -> jax.Array:
     )
 
 
+def rotated(r: jax.Array, x: jax.Array) -> jax.Array:
+    """R X Rᵀ for (..., 3, 3) R and X: X's tensor in the frame whose axes R gives."""
+    return matmul(matmul(r, x), jnp.swapaxes(r, -1, -2))
+
+
 def skew(p: jax.Array) -> jax.Array:
     """(..., 3, 3) [p]x, with [p]x y = p x y."""
     p0, p1, p2 = parts(p)
@@ -166,9 +171,7 @@ class Transform(NamedTuple):
         B + [p]D and D; each product with [p] is a cross product per row (row i of
         M[p] is m_i x p), and [p]Bᵀ = -(B[p])ᵀ, [p]D = -(D[p])ᵀ as D is symmetric.
         """
-        r = self.rotation
-        rt = jnp.swapaxes(r, -1, -2)
-        a, b, d = (matmul(matmul(r, x), rt) for x in inertia)
+        a, b, d = (rotated(self.rotation, x) for x in inertia)
         p = self.offset[..., None, :]
         t = lambda x: jnp.swapaxes(x, -1, -2)
         bp = cross(b, p)
@@ -194,7 +197,7 @@ def rigid_to_parent(tf: Transform, mass, first_moment, rotational):
     """
     r, p = tf.rotation, tf.offset
     h = matvec(r, first_moment)
-    a = matmul(matmul(r, rotational), jnp.swapaxes(r, -1, -2))
+    a = rotated(r, rotational)
     diagonal = (2 * dot(h, p) + mass * dot(p, p))[..., None, None]
     eye = jnp.eye(3, dtype=p.dtype)
     a = a - outer(p, h) - outer(h, p) + diagonal * eye - mass[..., None, None] * outer(p, p)
