@@ -8,6 +8,9 @@ import resource
 import time
 
 import jax
+import jax.numpy as jnp
+
+import jaxarm as ja
 
 
 def machine() -> str:
@@ -40,3 +43,19 @@ def best_of(fn, *args, repeat: int = 5, number: int = 1) -> float:
 
 def peak_memory_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def case4_step(arm, config):
+    """(step, case, state): one RK4 step of case 4's closed loop from its first reference
+    instant, step(case, state) -> state, and case 4 with its initial state."""
+    reference = ja.make_reference(arm, config)
+    case = ja.paper_case(4)
+    state = ja.initial_state(arm, case, reference)
+    fs0 = jnp.zeros(6, state.q.dtype)
+    inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
+
+    def step(case, x):
+        rhs = lambda u, y: ja.loop_dynamics(arm, case, config, fs0, u, y)[0]
+        return ja.rk4_step(rhs, x, config.step, (inputs,) * 3)
+
+    return step, case, state

@@ -20,7 +20,7 @@ jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-from _common import best_of, machine  # noqa: E402
+from _common import best_of, case4_step, machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
@@ -33,13 +33,8 @@ def hlo_counts(compiled) -> str:
 
 def closed_loop_step(arm, config):
     """One RK4 step of case 4's closed loop at its initial state, as a function of q."""
-    reference = ja.make_reference(arm, ja.SimConfig(horizon=0.05, path_duration=1000.0))
-    case = ja.paper_case(4)
-    state = ja.initial_state(arm, case, reference)
-    fs0 = jnp.zeros(6)
-    inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
-    rhs = lambda u, x: ja.loop_dynamics(arm, case, config, fs0, u, x)[0]
-    return lambda q: ja.rk4_step(rhs, state._replace(q=q), 0.01, (inputs,) * 3).q
+    step, case, state = case4_step(arm, config)
+    return lambda q: step(case, state._replace(q=q)).q
 
 
 def main() -> None:

@@ -27,7 +27,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 import jax.numpy as jnp  # noqa: E402
-from _common import machine  # noqa: E402
+from _common import best_of, case4_step, machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
@@ -116,15 +116,7 @@ def step_vjp_floor(arm, batch, steps):
     """(s, s): best of three runs of `steps` RK4 steps of case 4, and of the same steps
     each followed by its vjp with respect to the case and the state."""
     config = ja.SimConfig(horizon=steps * 0.01, path_duration=1000.0, smooth=True)
-    reference = ja.make_reference(arm, config)
-    case = ja.paper_case(4)
-    state = ja.initial_state(arm, case, reference)
-    fs0 = jnp.zeros(6, state.q.dtype)
-    inputs = (reference.time[0], (reference.q[0], reference.qd[0], reference.qdd[0]))
-
-    def step(case, x):
-        rhs = lambda u, y: ja.loop_dynamics(arm, case, config, fs0, u, y)[0]
-        return ja.rk4_step(rhs, x, config.step, (inputs,) * 3)
+    step, case, state = case4_step(arm, config)
 
     def plain(case, x):
         return jax.lax.scan(lambda y, _: (step(case, y), None), x, None, length=steps)[0]
@@ -144,13 +136,7 @@ def step_vjp_floor(arm, batch, steps):
     best = []
     for f in (plain, with_vjp):
         compiled = jax.jit(jax.vmap(f)).lower(cases, states).compile()
-        jax.block_until_ready(compiled(cases, states))
-        runs = []
-        for _ in range(3):
-            tic = time.perf_counter()
-            jax.block_until_ready(compiled(cases, states))
-            runs.append(time.perf_counter() - tic)
-        best.append(min(runs))
+        best.append(best_of(compiled, cases, states, repeat=3))
     return tuple(best)
 
 
