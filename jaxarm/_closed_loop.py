@@ -280,12 +280,20 @@ def simulate(
     rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
 
     r, sub = config.num_records, config.substeps
+    last = 2 * sub * r  # grid index of the last record, t = horizon
 
-    def grid(x, offset):  # samples at t_j + offset·h/2 for every step j, shaped (r, sub)
-        picked = x[offset : offset + 2 * r * sub : 2]
-        return picked.reshape((r, sub) + x.shape[1:])
+    def grid(x, offset):
+        """Samples at t_j + offset·h/2 for every step j, shaped (r + 1, sub): the last
+        row repeats the sample at the horizon, for the last record's row (below)."""
+        picked = x[offset : offset + 2 * r * sub : 2].reshape((r, sub) + x.shape[1:])
+        return jnp.concatenate([picked, jnp.broadcast_to(x[last], (1, sub) + x.shape[1:])])
 
-    # RK4 inputs per step, (start, middle, end), each (t, (θ_d, θ̇_d, θ̈_d)), shaped (r, sub, ...).
+    # RK4 inputs per step, (start, middle, end), each (t, (θ_d, θ̇_d, θ̈_d)), and the step
+    # length. The last record starts no step, but it takes a row of its own, of
+    # zero-length steps, so that its signals come from the same scan body as every
+    # other record's: one copy of the loop dynamics in the compiled graph, not two
+    # (the forward and gradient compile in about half the time; the row costs
+    # `sub` evaluations of a wasted step, 1/r of the run).
     stages = tuple(
         (
             grid(reference.time, o),
@@ -293,9 +301,7 @@ def simulate(
         )
         for o in (0, 1, 2)
     )
-
-    def inner(state, u):
-        return rk4_step(rhs, state, h, u, has_aux=True)
+    steps = jnp.concatenate([jnp.full((r,), h), jnp.zeros((1,), dtype)])
 
     def sample(acc, state, sig_k, k):
         """Metrics and the record at grid index k (a record instant), whose signals
@@ -313,29 +319,28 @@ def simulate(
         return acc, record
 
     @jax.checkpoint
-    def outer(carry, u):
+    def outer(carry, row):
         """Record k's instant and the steps to the next: the record comes first,
         from the signals of the first step's first stage."""
         state, acc, k = carry
-        next_state, signals = jax.lax.scan(inner, state, u)
+        u, step = row
+        next_state, signals = jax.lax.scan(
+            lambda x, u_j: rk4_step(rhs, x, step, u_j, has_aux=True), state, u
+        )
         acc, record = sample(acc, state, jax.tree.map(lambda a: a[0], signals), k)
         k = k + 2 * sub
         if progress is not None:
             jax.lax.cond(
-                (k // (2 * sub)) % PROGRESS_EVERY == 0,
-                lambda: report_progress(progress, reference.time[k]),
+                ((k // (2 * sub)) % PROGRESS_EVERY == 0) & (k <= last),
+                lambda: report_progress(progress, reference.time[jnp.minimum(k, last)]),
                 lambda: None,
             )
         return (next_state, acc, k), record if config.record else None
 
     with jax.named_scope("closed_loop_scan"):
-        (state, acc, _), records = jax.lax.scan(outer, (state0, _metrics.start(dtype), 0), stages)
-    # The last record: its instant starts no step, so its signals are evaluated here.
-    k = 2 * sub * r
-    last_inputs = (reference.time[k], (reference.q[k], reference.qd[k], reference.qdd[k]))
-    acc, last = sample(acc, state, rhs(last_inputs, state)[1], k)
-    if config.record:
-        records = jax.tree.map(lambda a, b: jnp.concatenate([a, b[None]]), records, last)
+        (_, acc, _), records = jax.lax.scan(
+            outer, (state0, _metrics.start(dtype), 0), (stages, steps)
+        )
     return Rollout(records, _metrics.finish(acc, config.divergence_bound, onset, r + 1))
 
 
