@@ -50,10 +50,11 @@ from ._spatial import (
     matmul,
     matvec,
     motion_cross,
+    parts,
     rigid_to_parent,
     suffix_sums,
 )
-from ._spatial_arm import LinkCylinders, SpatialArm, spatial_arm
+from ._spatial_arm import Cylinders, SpatialArm, spatial_arm
 
 
 def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
@@ -69,35 +70,51 @@ def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
     return jnp.stack(rows, axis=-2)
 
 
-def _drag_wrench(cyl: LinkCylinders, w, v):
+def _per_cylinder(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
+    """(K, ...) rows of the per-link `x` (6, ...): each cylinder's link's row."""
+    rows = parts(x, 0)
+    return jnp.stack([rows[link] for link in links])
+
+
+def _per_link(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
+    """(6, ...) sums of the per-cylinder rows `x` (K, ...) over each link's cylinders
+    (every link has at least one, `Arm` checks)."""
+    rows = parts(x, 0)
+    sums = [None] * NUM_JOINTS
+    for row, link in zip(rows, links, strict=True):
+        sums[link] = row if sums[link] is None else sums[link] + row
+    return jnp.stack(sums)
+
+
+def _drag_wrench(cyl: Cylinders, links, w, v):
     """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
-    link origin; w, v: (6, 3) link twists.
+    link origin; w, v: (6, 3) link twists; links: each cylinder's link (static).
 
     Along a cylinder the normal velocity is affine, v_n(ξ) = P(v + ω x start) + ξ ω x span
     (ω x span is already normal to the axis), and the moment of the point forces is
     start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
     """
-    w = w[:, None, :]  # (6, 1, 3) against (6, K, 3) cylinders
-    v0 = v[:, None, :] + cross(w, cyl.start)
+    w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
+    v0 = v + cross(w, cyl.start)
     vn0 = v0 - dot(v0, cyl.axis)[..., None] * cyl.axis
     slope = cross(w, cyl.span)
     xi = cyl.nodes[:, None]  # (P, 1)
-    vn = vn0[..., None, :] + xi * slope[..., None, :]  # (6, K, P, 3)
+    vn = vn0[..., None, :] + xi * slope[..., None, :]  # (K, P, 3)
     force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
-    total = add_up(force, -2)  # (6, K, 3)
+    total = add_up(force, -2)  # (K, 3)
     first = add_up(xi * force, -2)  # Σ ξ_i f_i
     moment = cross(cyl.start, total) + cross(cyl.span, first)
-    return add_up(moment, 1), add_up(total, 1)
+    return _per_link(moment, links), _per_link(total, links)
 
 
-def _morison_wrench(cyl: LinkCylinders, w, v):
+def _morison_wrench(cyl: Cylinders, links, w, v):
     """(n, f) of Morison's μ P (ω x v_p) over a link's cylinders, about the link origin.
 
     Along a cylinder v_p(ξ) = v0 + ξ ω x span is affine, so with b0 = ω x v0 and
     b1 = ω x (ω x span) the force ∫ μ P (b0 + ξ b1) dξ and its moment are closed forms.
     """
-    w = w[:, None, :]  # (6, 1, 3) against (6, K, 3) cylinders
-    v0 = v[:, None, :] + cross(w, cyl.start)
+    w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
+    v0 = v + cross(w, cyl.start)
     b0 = cross(w, v0)
     b1 = cross(w, cross(w, cyl.span))
 
@@ -108,7 +125,7 @@ def _morison_wrench(cyl: LinkCylinders, w, v):
     force = mu * normal(b0 + b1 / 2)
     first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
     moment = cross(cyl.start, force) + cross(cyl.span, first)
-    return add_up(moment, 1), add_up(force, 1)
+    return _per_link(moment, links), _per_link(force, links)
 
 
 class _Sweep(NamedTuple):
@@ -233,12 +250,12 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
     with jax.named_scope("water"):
         an, af = added.apply(bw[0], bv[0])
         if sp.added_mass_model == "morison":
-            vn, vf = _morison_wrench(sp.cylinders, w, vel)
+            vn, vf = _morison_wrench(sp.cylinders, sp.cylinder_link, w, vel)
         else:
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
         buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
-        drag = _drag_wrench(sp.cylinders, w, vel)
+        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
     g = sp.gravity
     gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
     channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)

@@ -19,17 +19,19 @@ from ._dynamics import cylinder_geometry, link_inertia
 from ._spatial import Inertia, matmul, rigid_inertia, skew
 
 
-class LinkCylinders(NamedTuple):
-    """Each link's cylinders in the link's frame, for drag and Morison's added mass.
+class Cylinders(NamedTuple):
+    """The arm's cylinders, each in the frame of the link that carries it
+    (`SpatialArm.cylinder_link`), for drag and Morison's added mass.
 
-    Links with fewer cylinders than the most are padded with zero coefficients.
+    One row per cylinder, not a per-link table padded to the most any link has:
+    the paper's arm has 7 cylinders on 6 links, which padding made 12.
 
     Attributes:
-        start: (6, K, 3) axis start points, m.
-        span: (6, K, 3) axis end minus start, m.
-        axis: (6, K, 3) unit axes.
-        added_mass: (6, K) ρ C_M A L, kg.
-        drag: (6, K, P) ½ ρ C_D D L w_i: drag force per (m/s)² at Gauss point i, N s²/m².
+        start: (K, 3) axis start points, m.
+        span: (K, 3) axis end minus start, m.
+        axis: (K, 3) unit axes.
+        added_mass: (K,) ρ C_M A L, kg.
+        drag: (K, P) ½ ρ C_D D L w_i: drag force per (m/s)² at Gauss point i, N s²/m².
         nodes: (P,) the Gauss points' ξ in [0, 1] along the axis.
     """
 
@@ -58,7 +60,8 @@ class SpatialArm:
         lift: (6,) buoyancy ρ g V of each link's cylinders, N.
         lift_moment: (6, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
-        cylinders: `LinkCylinders`.
+        cylinders: `Cylinders`.
+        cylinder_link: static, as `Arm.cylinder_link`: the link of each cylinder.
         added_mass_model: static, as `Arm.added_mass_model`.
     """
 
@@ -72,7 +75,8 @@ class SpatialArm:
     lift: jax.Array
     lift_moment: jax.Array
     gravity: jax.Array
-    cylinders: LinkCylinders
+    cylinders: Cylinders
+    cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
 
 
@@ -119,18 +123,12 @@ def spatial_arm(arm: Arm) -> SpatialArm:
         w = jnp.asarray(weights / 2, dtype)
         drag_k = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter
         drag_k = drag_k * geo.length
-        # Per link, its cylinders (padded to the most any link has) and their points.
-        slots = _link_slots(links)  # (6, K) cylinder index or -1, static
-        valid = jnp.asarray(slots >= 0, dtype)
-        take = np.maximum(slots, 0)
-        z_axis = jnp.asarray([0.0, 0.0, 1.0], dtype)
-        cyl_axis = jnp.where(valid[..., None] > 0, geo.axis[take], z_axis)
-        cylinders = LinkCylinders(
-            start=valid[..., None] * arm.cylinder_start[take],
-            span=valid[..., None] * span[take],
-            axis=cyl_axis,
-            added_mass=valid * mu[take],
-            drag=(valid * drag_k[take])[..., None] * w,
+        cylinders = Cylinders(
+            start=arm.cylinder_start,
+            span=span,
+            axis=geo.axis,
+            added_mass=mu,
+            drag=drag_k[:, None] * w,
             nodes=xi,
         )
         return SpatialArm(
@@ -145,12 +143,6 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
             cylinders=cylinders,
+            cylinder_link=arm.cylinder_link,
             added_mass_model=arm.added_mass_model,
         )
-
-
-def _link_slots(links: np.ndarray) -> np.ndarray:
-    """(6, K): the cylinders of each link by index, padded with -1 (static)."""
-    per_link = [np.flatnonzero(links == link) for link in range(NUM_JOINTS)]
-    width = max(len(ks) for ks in per_link)
-    return np.array([np.pad(ks, (0, width - len(ks)), constant_values=-1) for ks in per_link])
