@@ -10,6 +10,7 @@ agrees with central differences.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from typing import NamedTuple
@@ -237,30 +238,27 @@ def tune(
     gain_scale = gain_scales(start_gains, names)
     train, heldout = train._replace(gain_scale=gain_scale), heldout._replace(gain_scale=gain_scale)
     raw = gains_to_raw(start_gains, names, gain_scale)
-    metrics_fn = jax.jit(batch_metrics, static_argnames="config")
+    metrics_fn = _batch_metrics_jit
     base = metrics_fn(raw, train, config)
     scale = LossScale(
         jnp.mean(base.e_t), jnp.mean(base.peak_torque), jnp.mean(base.torque_variation)
     )
-    grad_fn = jax.jit(jax.value_and_grad(rollout_loss, has_aux=True), static_argnames="config")
 
     def heldout_loss(r):  # the same compiled metrics as above when the batch shapes agree
         return loss_from_metrics(metrics_fn(r, heldout, config), weights, scale)
 
     state = optimizer.init(raw)
+    step = jax.jit(functools.partial(_optimizer_step, optimizer))  # one small compile
     history = TuneHistory([], [], [], [])
     good, step_scale = (raw, state), 1.0
     for it in range(iterations):
         tic = time.perf_counter()
-        (loss, _), grads = grad_fn(raw, train, config, weights, scale)
-        gnorm = optax.tree.norm(grads)
+        loss, grads, gnorm = _loss_and_gradient(raw, train, config, weights, scale)
         finite = bool(jnp.isfinite(loss) & jnp.isfinite(gnorm))
         if finite:
             good = (raw, state)
             held = heldout_loss(raw)
-            updates, state = optimizer.update(grads, state, raw)
-            updates = optax.tree.scale(step_scale, updates)
-            raw = optax.apply_updates(raw, updates)
+            raw, state = step(grads, state, raw, step_scale)
         else:
             held = jnp.nan
             (raw, state), step_scale = good, 0.5 * step_scale
@@ -276,6 +274,26 @@ def tune(
     if not bool(jnp.isfinite(loss_from_metrics(final, weights, scale))):
         raw = good[0]  # the last step diverged: keep the last gains that did not
     return raw_to_gains(raw, start_gains, gain_scale), history
+
+
+# Jitted once per module, not per `tune` call: a second call with the same shapes and
+# config (a notebook's next run) reuses the compiled rollout and its gradient.
+_batch_metrics_jit = jax.jit(batch_metrics, static_argnames="config")
+
+
+@functools.partial(jax.jit, static_argnames="config")
+def _loss_and_gradient(raw, problem, config, weights, scale):
+    """(loss, its gradient in the raw parameters, the gradient's norm)."""
+    (loss, _), grads = jax.value_and_grad(rollout_loss, has_aux=True)(
+        raw, problem, config, weights, scale
+    )
+    return loss, grads, optax.tree.norm(grads)
+
+
+def _optimizer_step(optimizer, grads, state, raw, step_scale):
+    """One optax update, scaled by `step_scale` (halved after a non-finite step)."""
+    updates, state = optimizer.update(grads, state, raw)
+    return optax.apply_updates(raw, optax.tree.scale(step_scale, updates)), state
 
 
 def gains_dict(gains: Gains, names=None) -> dict:

@@ -68,6 +68,25 @@ def test_a_few_adam_steps_lower_the_loss(arm, tuning_setup):
     assert history.loss[-1] < history.loss[0]
     assert history.heldout_loss[-1] < history.heldout_loss[0]  # not only the training set
 
+    # A second call with the same shapes (a notebook's next run) traces neither the
+    # rollout nor its gradient again: only its own small optimizer step.
+    traced = []
+
+    def listen(event, duration, fun_name=None, **_):
+        if event == "/jax/core/compile/jaxpr_trace_duration":
+            traced.append(fun_name)
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        ja.tune(
+            ja.TuneProblem(arm, train, reference), ja.TuneProblem(arm, held, reference), config,
+            ("c1", "c2", "c0", "phi", "k_r"), iterations=1, optimizer=optax.adam(0.01),
+            log=lambda line: None,
+        )  # fmt: skip
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert traced and not any("loss" in name or "metrics" in name for name in traced), traced
+
 
 def test_reparametrisation_round_trips_and_stays_admissible():
     gains = ja.make_gains()
