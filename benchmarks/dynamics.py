@@ -37,6 +37,10 @@ def closed_loop_step(arm, config):
     return lambda q: step(case, state._replace(q=q)).q
 
 
+# Calls take 0.1-50 ms: the best of many is steadier on a shared machine than of five.
+REPEAT = 25
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--batches", default="1,256,1024")
@@ -54,7 +58,7 @@ def main() -> None:
         ),
     }
     print(f"machine: {machine()}")
-    print("float64; µs per state of jit(vmap(f)) (best of 5), compile in s; "
+    print(f"float64; µs per state of jit(vmap(f)) (best of {REPEAT} calls), compile in s; "
           "new = jaxarm (recursive), old = jaxarm.oracle (autodiff)\n")  # fmt: skip
     header = " | ".join(f"new / old, batch {b}" for b in batches)
     print(f"| function | {header} | compile new / old |")
@@ -69,7 +73,7 @@ def main() -> None:
                 tic = time.perf_counter()
                 compiled = jax.jit(jax.vmap(make(module))).lower(q, qd).compile()
                 compile_s.setdefault(label, time.perf_counter() - tic)
-                times[label] = best_of(compiled, q, qd) / batch * 1e6
+                times[label] = best_of(compiled, q, qd, repeat=REPEAT) / batch * 1e6
             cells.append(f"{times['new']:.2f} / {times['old']:.2f}")
         print(f"| {name} | {' | '.join(cells)} | {compile_s['new']:.1f} / {compile_s['old']:.1f} |")
     for dynamics in ("recursive", "autodiff"):
