@@ -15,12 +15,13 @@ The floor table: a scan of RK4 steps of case 4's closed loop (smooth, recursive
 plant) against a scan that also takes each step's vjp (`jax.vjp`, cotangent ones)
 and sums it: what any reverse pass built from the autodiffed step costs at least
 (one forward and one vjp per step), with no checkpointing and no stacked residuals.
+
+Times are the best of 5 forward and 3 gradient calls after a warm-up call.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 
 import jax
 
@@ -72,14 +73,7 @@ def main() -> None:
         forward = jax.jit(loss).lower(raw).compile()
         grad = jax.jit(jax.grad(loss)).lower(raw).compile()
         mib = compiled_mib(grad)
-        jax.block_until_ready(forward(raw))
-        jax.block_until_ready(grad(raw))
-        tic = time.perf_counter()
-        jax.block_until_ready(forward(raw))
-        f_s = time.perf_counter() - tic
-        tic = time.perf_counter()
-        jax.block_until_ready(grad(raw))
-        g_s = time.perf_counter() - tic
+        f_s, g_s = best_of(forward, raw), best_of(grad, raw, repeat=3)
         print(f"| {dynamics} | {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} |")
     print(
         "\n| horizon (s) | ‖∇ loss‖ (raw gains) | gradient memory, batch 1 (MiB) |\n|---|---|---|"

@@ -1,0 +1,139 @@
+"""Where a closed-loop step's time goes: a `jax.profiler` trace summed by named scope.
+
+    python benchmarks/profile_step.py [--batches 1,1024] [--horizon 2]
+
+The closed loop of `benchmarks/closed_loop.py` (plant = controller's model, cases 1-5
+interleaved, float64, metrics only) runs once under `jax.profiler.trace`. Every XLA
+thunk in the trace is an instruction of the optimised HLO; its metadata names the
+`jax.named_scope`s it came from (a fusion is named after its root), so the trace's
+time is summed by the innermost scope of the list below that the instruction sits in.
+
+Read it with two caveats. A fusion counts in the scope of its root, so elementwise work
+that XLA fuses into its consumer counts there (the link wrenches are computed inside
+the fusion that stacks them). At batch 1 the profiler's own cost per thunk dominates
+(the profiled call runs many times slower than an unprofiled one): that column
+counts small operations more than time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import glob
+import gzip
+import json
+import os
+import re
+import tempfile
+import time
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from _common import machine  # noqa: E402
+
+import jaxarm as ja  # noqa: E402
+
+# Searched from the innermost out: the first that occurs in an instruction's scope path.
+SCOPES = (
+    ("plant: link kinematics (outward sweep)", "forward_sweep"),
+    ("plant: link wrenches (rigid body, water, gravity)", "link_wrenches"),
+    ("plant: joint torques (inward sums)", "backward_sweep"),
+    ("plant: composite inertias (M + M_A)", "composite_inertia"),
+    ("plant: other", "plant_terms"),
+    ("plant: solve for q̈ (Cholesky)", "solve_acceleration"),
+    ("controller: surface", "surface"),
+    ("controller: law and wavelet network", "control_law"),
+    ("controller: adaptive laws", "adaptive_laws"),
+    ("set-up: the initial state's inverse kinematics", "inverse_kinematics"),
+)
+REST = "loop: RK4 combination, metrics, scan bookkeeping"
+
+
+def scope_of_instructions(hlo_text: str) -> dict[str, str]:
+    """HLO instruction name -> the label of its scope in SCOPES (REST if none)."""
+    labels = {}
+    pattern = re.compile(r"^\s*(?:ROOT )?%?([\w.\-]+) = .*?op_name=\"([^\"]*)\"")
+    for line in hlo_text.splitlines():
+        match = pattern.match(line)
+        if match:
+            name, op_name = match.groups()
+            labels[name] = next((label for label, key in SCOPES if key in op_name), REST)
+    return labels
+
+
+def thunk_times(trace_dir: str) -> collections.Counter:
+    """Total duration (µs) of each named event in the perfetto trace under trace_dir."""
+    (path,) = glob.glob(os.path.join(trace_dir, "**", "perfetto_trace.json.gz"), recursive=True)
+    with gzip.open(path, "rt") as f:
+        events = json.load(f)
+    events = events["traceEvents"] if isinstance(events, dict) else events
+    totals = collections.Counter()
+    for event in events:
+        if event.get("ph") == "X" and "dur" in event:
+            totals[event["name"]] += float(event["dur"])
+    return totals
+
+
+def profile(arm, batch: int, horizon: float) -> tuple[dict[str, float], float, float]:
+    """(µs per variant-step by scope label, wall µs per variant-step, share of the
+    trace's thunk time matched to an HLO instruction)."""
+    config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False)
+    reference = ja.make_reference(arm, config)
+    cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
+    run = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
+    compiled = run.lower(arm, cases, reference, config, None, None).compile()
+    labels = scope_of_instructions(compiled.as_text())
+    jax.block_until_ready(compiled(arm, cases, reference, None, None))  # warm
+    variant_steps = batch * round(horizon / config.step)
+    with tempfile.TemporaryDirectory() as trace_dir:
+        with jax.profiler.trace(trace_dir, create_perfetto_trace=True):
+            tic = time.perf_counter()
+            jax.block_until_ready(compiled(arm, cases, reference, None, None))
+            wall = time.perf_counter() - tic
+        totals = thunk_times(trace_dir)
+    by_label = collections.Counter()
+    matched = 0.0
+    for name, duration in totals.items():
+        if name in labels:
+            by_label[labels[name]] += duration
+            matched += duration
+    # Thunks nest (a while loop's thunk spans its body's), so only leaf instructions
+    # count: drop the loops, whose bodies are counted instruction by instruction.
+    loops = {n for n in totals if n in labels and re.match(r"while|conditional|call", n)}
+    for name in loops:
+        by_label[labels[name]] -= totals[name]
+        matched -= totals[name]
+    per_step = {label: us / variant_steps for label, us in by_label.items()}
+    return per_step, wall * 1e6 / variant_steps, matched / variant_steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--batches", default="1,1024")
+    parser.add_argument("--horizon", type=float, default=2.0)
+    args = parser.parse_args()
+    batches = [int(b) for b in args.batches.split(",")]
+    arm = ja.paper_arm()
+    print(f"machine: {machine()}")
+    print(f"float64, horizon {args.horizon:g} s, closed loop of cases 1-5 (plant = model); µs "
+          "per variant-step of the thunks in each scope (share of the scoped total)\n")  # fmt: skip
+    results = {b: profile(arm, b, args.horizon) for b in batches}
+    print("| scope | " + " | ".join(f"batch {b}" for b in batches) + " |")
+    print("|---|" + "---|" * len(batches))
+    for label in [label for label, _ in SCOPES] + [REST]:
+        cells = []
+        for b in batches:
+            per_step, _, matched = results[b]
+            us = per_step.get(label, 0.0)
+            cells.append(f"{us:.2f} ({us / matched:.0%})")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    print("| **sum of scoped thunks** | "
+          + " | ".join(f"{results[b][2]:.2f}" for b in batches) + " |")  # fmt: skip
+    print("| wall time of the profiled call | "
+          + " | ".join(f"{results[b][1]:.2f}" for b in batches) + " |")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
