@@ -22,6 +22,7 @@ Times are the best of 5 forward and 3 gradient calls after a warm-up call.
 from __future__ import annotations
 
 import argparse
+import time
 
 import jax
 
@@ -65,16 +66,22 @@ def main() -> None:
     print(f"float64, horizon {args.horizon:g} s, step 0.01 s, case 4 variants, "
           f"{len(names)} tuned gains, checkpointed outer scan\n")  # fmt: skip
     print("| plant | batch | forward (s) | gradient (s) | gradient / forward "
-          "| gradient memory (MiB) |\n|---|---|---|---|---|---|")  # fmt: skip
+          "| gradient memory (MiB) | gradient trace / compile (s) |\n"
+          "|---|---|---|---|---|---|---|")  # fmt: skip
     rows = [(d, int(b)) for d in args.dynamics.split(",") for b in args.batches.split(",")]
     for dynamics, b in rows:
         config, reference = setup(arm, args.horizon, dynamics)
         loss, raw = case4_loss(arm, b, reference, config, names, weights, scale)
         forward = jax.jit(loss).lower(raw).compile()
-        grad = jax.jit(jax.grad(loss)).lower(raw).compile()
+        tic = time.perf_counter()
+        traced = jax.jit(jax.grad(loss)).trace(raw)
+        trace_s = time.perf_counter() - tic
+        grad = traced.lower().compile()
+        compile_s = time.perf_counter() - tic - trace_s
         mib = compiled_mib(grad)
         f_s, g_s = best_of(forward, raw), best_of(grad, raw, repeat=3)
-        print(f"| {dynamics} | {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} |")
+        print(f"| {dynamics} | {b} | {f_s:.2f} | {g_s:.2f} | {g_s / f_s:.1f} | {mib:.1f} "
+              f"| {trace_s:.1f} / {compile_s:.1f} |")  # fmt: skip
     print(
         "\n| horizon (s) | ‖∇ loss‖ (raw gains) | gradient memory, batch 1 (MiB) |\n|---|---|---|"
     )

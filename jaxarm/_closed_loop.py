@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from . import _metrics
 from ._arm import Arm
 from ._budget import check_records
+from ._carry import zeros_like_carry
 from ._cases import Case
 from ._control import adaptive_rates, control_torque, surface
 from ._dtypes import check_dtypes
@@ -227,7 +228,7 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
         reference.initial_guess,
         iterations=40,
     )
-    zeros = jnp.zeros(6, dtype)
+    zeros = zeros_like_carry(start.q)  # batched like q (see _carry)
     m = case.dilation0.shape[1]
     net = Wavelet(
         weight=jnp.full((m, 6), case.weight0, dtype),
@@ -235,9 +236,7 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
         translation=jnp.full((6, m), case.translation0, dtype),
     )
     int_rate = zeros + case.literal_pid * (start.q - reference.q[0])  # + 0: never -0.0
-    return LoopState(
-        start.q, zeros, zeros, int_rate, zeros, net, jnp.zeros((), dtype), jnp.zeros(3, dtype)
-    )
+    return LoopState(start.q, zeros, zeros, int_rate, zeros, net, zeros[0], zeros[:3])
 
 
 def simulate(
@@ -339,7 +338,7 @@ def simulate(
 
     with jax.named_scope("closed_loop_scan"):
         (_, acc, _), records = jax.lax.scan(
-            outer, (state0, _metrics.start(dtype), 0), (stages, steps)
+            outer, (state0, _metrics.start(zeros_like_carry(state0.q[0])), 0), (stages, steps)
         )
     return Rollout(records, _metrics.finish(acc, config.divergence_bound, onset, r + 1))
 

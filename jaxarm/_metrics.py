@@ -110,12 +110,13 @@ class Accumulator(NamedTuple):
     first: jax.Array
 
 
-def start(dtype) -> Accumulator:
-    """The accumulator before the first record."""
-    zero = jnp.zeros((), dtype)
+def start(zero: jax.Array) -> Accumulator:
+    """The accumulator before the first record, batched like `zero`, a () zero
+    (see `_carry`)."""
+    true = jnp.isfinite(zero) | True
     return Accumulator(
-        jnp.zeros(3, dtype), zero, zero, zero, zero, zero, zero, jnp.zeros(6, dtype),
-        jnp.array(True), jnp.array(True),
+        jnp.zeros(3, zero.dtype) + zero, zero, zero, zero, zero, zero, zero,
+        jnp.zeros(6, zero.dtype) + zero, true, true,
     )  # fmt: skip
 
 

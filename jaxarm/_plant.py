@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from ._arm import Arm
+from ._carry import zeros_like_carry
 from ._dynamics import (
     com_jacobians,
     gravity_from_jacobians,
@@ -204,7 +205,7 @@ def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False):
         k, aux = f_aux(u, jax.tree.map(lambda x0, k_: x0 + (a_i * h) * k_, x, k_prev))
         return (k, jax.tree.map(lambda t, k_: t + b_i * k_, total, k)), aux
 
-    zeros = jax.tree.map(jnp.zeros_like, x)
+    zeros = jax.tree.map(zeros_like_carry, x)
     (_, total), auxes = jax.lax.scan(stage, (zeros, zeros), (stage_inputs, a, b))
     x_next = jax.tree.map(lambda x0, t: x0 + h * t, x, total)
     if not has_aux:

@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._arm import NUM_JOINTS, Arm
+from ._carry import zeros_like_carry
 from ._plant import PlantTerms, acceleration
 from ._smooth import safe_sqrt
 from ._spatial import (
@@ -171,8 +172,9 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
         return (tw, tv, bw, bv, r_world, o_k), (tw, tv, bw, bv, r_world, o_k)
 
     with jax.named_scope("forward_sweep"):
-        zeros = jnp.zeros((2, 3), dtype)
-        init = (zeros, zeros, zeros, zeros, jnp.eye(3, dtype=dtype), jnp.zeros(3, dtype))
+        zero = zeros_like_carry(q[0])  # batched like q: one pass of scan's fixpoint
+        zeros = jnp.zeros((2, 3), dtype) + zero
+        init = (zeros, zeros, zeros, zeros, jnp.eye(3, dtype=dtype) + zero, zeros[0])
         _, (tw, tv, bw, bv, world_r, world_o) = jax.lax.scan(
             outward, init, (rot, sp.offset, rates, qd)
         )
