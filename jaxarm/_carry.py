@@ -5,8 +5,9 @@ Under `vmap` (and `jvp`), `lax.scan` finds by a fixpoint which carries are batch
 but leaves the body batched makes it batch (differentiate) the body again, and in
 the closed loop's four nested scans (records, RK4 steps, stages, links) the passes
 multiply. Zeros made from an input x as `0 * x` are batched and differentiated like
-x, so each scan settles in one pass: the tuning gradient traces in about half the
-time. The cost is one fused multiply per carry; a NaN in x stays a NaN.
+x, so each scan's batching settles in one pass: the forward closed loop traces in a
+third of the time, the tuning gradient in a fifth to a third less. The cost is one
+fused multiply per carry; a NaN in x stays a NaN.
 """
 
 from __future__ import annotations

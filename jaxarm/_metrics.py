@@ -113,7 +113,7 @@ class Accumulator(NamedTuple):
 def start(zero: jax.Array) -> Accumulator:
     """The accumulator before the first record, batched like `zero`, a () zero
     (see `_carry`)."""
-    true = jnp.isfinite(zero) | True
+    true = jnp.isfinite(zero) | True  # True, batched like zero
     return Accumulator(
         jnp.zeros(3, zero.dtype) + zero, zero, zero, zero, zero, zero, zero,
         jnp.zeros(6, zero.dtype) + zero, true, true,
