@@ -45,6 +45,16 @@ def peak_memory_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def closed_loop_batch(arm, batch: int, config, reference):
+    """(run, compiled): the closed loop of `batch` variants (case 4 alone at batch 1,
+    else cases 1-5 interleaved), plant = controller's model; run() calls the compiled
+    `jit(vmap(simulate))` on its inputs."""
+    cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
+    simulate = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
+    compiled = simulate.lower(arm, cases, reference, config, None, None).compile()
+    return (lambda: compiled(arm, cases, reference, None, None)), compiled
+
+
 def case4_step(arm, config):
     """(step, case, state): one RK4 step of case 4's closed loop from its first reference
     instant, step(case, state) -> state, and case 4 with its initial state."""

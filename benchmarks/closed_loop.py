@@ -19,7 +19,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from _common import machine, peak_memory_mib  # noqa: E402
+from _common import closed_loop_batch, machine, peak_memory_mib  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
@@ -43,15 +43,13 @@ def main() -> None:
         )
         reference = ja.make_reference(arm, config)
         for batch in (int(b) for b in args.batches.split(",")):
-            cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
             tic = time.perf_counter()
-            run = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
-            compiled = run.lower(arm, cases, reference, config, None, None).compile()
+            run, _ = closed_loop_batch(arm, batch, config, reference)
             compile_s = time.perf_counter() - tic
             best = float("inf")
             for _ in range(2):
                 tic = time.perf_counter()
-                jax.block_until_ready(compiled(arm, cases, reference, None, None))
+                jax.block_until_ready(run())
                 best = min(best, time.perf_counter() - tic)
             rate = batch * steps / best
             print(f"| {dynamics} | {batch} | {compile_s:.1f} | {best:.2f} | {rate:,.0f} | "

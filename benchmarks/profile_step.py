@@ -31,7 +31,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from _common import machine  # noqa: E402
+from _common import closed_loop_batch, machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
@@ -80,17 +80,14 @@ def profile(arm, batch: int, horizon: float) -> tuple[dict[str, float], float, f
     """(µs per variant-step by scope label, wall µs per variant-step, share of the
     trace's thunk time matched to an HLO instruction)."""
     config = ja.SimConfig(horizon=horizon, path_duration=1000.0, record=False)
-    reference = ja.make_reference(arm, config)
-    cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
-    run = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
-    compiled = run.lower(arm, cases, reference, config, None, None).compile()
+    run, compiled = closed_loop_batch(arm, batch, config, ja.make_reference(arm, config))
     labels = scope_of_instructions(compiled.as_text())
-    jax.block_until_ready(compiled(arm, cases, reference, None, None))  # warm
+    jax.block_until_ready(run())  # warm
     variant_steps = batch * round(horizon / config.step)
     with tempfile.TemporaryDirectory() as trace_dir:
         with jax.profiler.trace(trace_dir, create_perfetto_trace=True):
             tic = time.perf_counter()
-            jax.block_until_ready(compiled(arm, cases, reference, None, None))
+            jax.block_until_ready(run())
             wall = time.perf_counter() - tic
         totals = thunk_times(trace_dir)
     by_label = collections.Counter()
