@@ -1,159 +1,301 @@
-"""jaxarm: a differentiable, batched simulator of a 6-DOF underwater manipulator."""
+"""jaxarm: a differentiable, batched simulator of underwater manipulators under adaptive
+sliding-mode control, in JAX.
 
+`import jaxarm as ja` gives the core: the arm and its plant (`jaxarm.physics`), the
+controllers and the paper's cases (`jaxarm.control`), and the closed loop
+(`jaxarm.sim`). The studies have namespaces of their own: `jaxarm.sweep`,
+`jaxarm.tuning`, `jaxarm.worst_case` and `jaxarm.paper` (`reproduce`), over the shared
+uncertainty model `jaxarm.variants` and the files and figures of `jaxarm.io`;
+`jaxarm.oracle` is the slower plant kept as the tests' reference.
+
+Importing jaxarm changes nothing global: float64 is switched on by you
+(`jax.config.update("jax_enable_x64", True)`), and no matplotlib backend is chosen.
+"""
+
+import importlib
 import importlib.metadata
+import warnings
 
+from . import base as base
+from . import control as control
+from . import io as io
 from . import oracle as oracle
-from ._arm import Arm as Arm
-from ._arm import make_arm as make_arm
-from ._arm import paper_arm as paper_arm
-from ._box import Box as Box
-from ._box import uncertainty_box as uncertainty_box
-from ._cases import CASE_NAMES as CASE_NAMES
-from ._cases import GAIN_DOMAINS as GAIN_DOMAINS
-from ._cases import PAPER_TABLE3 as PAPER_TABLE3
-from ._cases import PID_SURFACES as PID_SURFACES
-from ._cases import TABLE2 as TABLE2
-from ._cases import Case as Case
-from ._cases import Disturbance as Disturbance
-from ._cases import Gains as Gains
-from ._cases import Nominal as Nominal
-from ._cases import TunedGains as TunedGains
-from ._cases import gains_for as gains_for
-from ._cases import make_gains as make_gains
-from ._cases import paper_case as paper_case
-from ._cases import paper_cases as paper_cases
-from ._cases import stack as stack
-from ._cases import unstack as unstack
-from ._chunks import PreparedChunk as PreparedChunk
-from ._chunks import prepare_chunk as prepare_chunk
-from ._chunks import run_chunk as run_chunk
-from ._closed_loop import DYNAMICS as DYNAMICS
-from ._closed_loop import PROGRESS_EVERY as PROGRESS_EVERY
-from ._closed_loop import LoopState as LoopState
-from ._closed_loop import Rollout as Rollout
-from ._closed_loop import SimConfig as SimConfig
-from ._closed_loop import initial_state as initial_state
-from ._closed_loop import loop_dynamics as loop_dynamics
-from ._closed_loop import simulate as simulate
-from ._closed_loop import simulate_batch as simulate_batch
-from ._closed_loop import simulate_jit as simulate_jit
-from ._closed_loop import vmap_simulate as vmap_simulate
-from ._control import AdaptiveRates as AdaptiveRates
-from ._control import Surface as Surface
-from ._control import adaptive_rates as adaptive_rates
-from ._control import control_torque as control_torque
-from ._control import surface as surface
-from ._domain import Domain as Domain
-from ._draws import Distribution as Distribution
-from ._draws import sample_variants as sample_variants
-from ._dynamics import LinkInertia as LinkInertia
-from ._dynamics import christoffel_product as christoffel_product
-from ._dynamics import link_inertia as link_inertia
-from ._kinematics import IKResult as IKResult
-from ._kinematics import forward_kinematics as forward_kinematics
-from ._kinematics import geometric_jacobian as geometric_jacobian
-from ._kinematics import inverse_kinematics as inverse_kinematics
-from ._kinematics import jacobian_dot_qdot as jacobian_dot_qdot
-from ._kinematics import link_frames as link_frames
-from ._kinematics import pose_matrix as pose_matrix
-from ._kinematics import position_jacobian as position_jacobian
-from ._metrics import METRIC_COLUMNS as METRIC_COLUMNS
-from ._metrics import Metrics as Metrics
-from ._metrics import Records as Records
-from ._params import PARAMS as PARAMS
-from ._params import Param as Param
-from ._path import PAPER_INITIAL_GUESS_DEG as PAPER_INITIAL_GUESS_DEG
-from ._path import PAPER_INITIAL_POSITION as PAPER_INITIAL_POSITION
-from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
-from ._path import TIME_LAWS as TIME_LAWS
-from ._path import Desired as Desired
-from ._path import Path as Path
-from ._path import Reference as Reference
-from ._path import desired_motion as desired_motion
-from ._path import ik_tolerance as ik_tolerance
-from ._path import initial_configuration as initial_configuration
-from ._path import make_path as make_path
-from ._path import make_reference as make_reference
-from ._path import paper_path as paper_path
-from ._plant import PlantTerms as PlantTerms
-from ._plant import acceleration as acceleration
-from ._plant import rk4_step as rk4_step
-from ._plots import case_figures as case_figures  # imports matplotlib (Agg)
-from ._progress import Progress as Progress
-from ._progress import ProgressChannel as ProgressChannel
-from ._progress import progress_channel as progress_channel
-from ._recursive import added_mass_matrix as added_mass_matrix
-from ._recursive import added_mass_velocity_torque as added_mass_velocity_torque
-from ._recursive import buoyancy_torque as buoyancy_torque
-from ._recursive import coriolis_matrix as coriolis_matrix
-from ._recursive import coriolis_product as coriolis_product
-from ._recursive import drag_torque as drag_torque
-from ._recursive import forward_dynamics as forward_dynamics
-from ._recursive import gravity as gravity
-from ._recursive import hydrodynamic_torque as hydrodynamic_torque
-from ._recursive import mass_matrix as mass_matrix
-from ._recursive import plant_terms as plant_terms
-from ._recursive import spatial_plant_terms as spatial_plant_terms
-from ._report import results_table as results_table
-from ._report import summarize as summarize
-from ._reproduce import LITERAL as LITERAL
-from ._reproduce import RUN_NAMES as RUN_NAMES
-from ._reproduce import CaseRuns as CaseRuns
-from ._reproduce import findings as findings
-from ._reproduce import reproduce as reproduce
-from ._reproduce import run_cases as run_cases
-from ._reproduce import table_rows as table_rows
-from ._reproduce import write_tables as write_tables
-from ._smooth import Smoothing as Smoothing
-from ._spatial_arm import SpatialArm as SpatialArm
-from ._spatial_arm import spatial_arm as spatial_arm
-from ._store import read_variants_csv as read_variants_csv
-from ._store import write_chunk as write_chunk
-from ._sweep import SweepResult as SweepResult
-from ._sweep import run_sweep as run_sweep
-from ._sweep_config import SweepConfig as SweepConfig
-from ._sweep_config import load_sweep_config as load_sweep_config
-from ._sweep_config import parse_sweep_config as parse_sweep_config
-from ._sweep_config import with_overrides as with_overrides
-from ._tune import TUNABLE_GAINS as TUNABLE_GAINS
-from ._tune import LossScale as LossScale
-from ._tune import LossWeights as LossWeights
-from ._tune import TuneHistory as TuneHistory
-from ._tune import TuneProblem as TuneProblem
-from ._tune import batch_metrics as batch_metrics
-from ._tune import gain_scales as gain_scales
-from ._tune import gains_to_raw as gains_to_raw
-from ._tune import load_gains as load_gains
-from ._tune import make_optimizer as make_optimizer
-from ._tune import raw_to_gains as raw_to_gains
-from ._tune import rollout_loss as rollout_loss
-from ._tune import save_gains as save_gains
-from ._tune import tune as tune
-from ._tune_config import TuneConfig as TuneConfig
-from ._tune_config import load_tune_config as load_tune_config
-from ._tune_config import parse_tune_config as parse_tune_config
-from ._tune_config import tuning_config as tuning_config
-from ._tune_config import tuning_problem as tuning_problem
-from ._tune_report import compare_gains as compare_gains
-from ._tune_report import plot_loss as plot_loss
-from ._tune_report import tune_report as tune_report
-from ._urdf import to_urdf as to_urdf
-from ._variants import VariantBatch as VariantBatch
-from ._variants import Variants as Variants
-from ._variants import make_variants as make_variants
-from ._variants import run_values as run_values
-from ._variants import variant_batch as variant_batch
-from ._wavelet import Wavelet as Wavelet
-from ._worst_case import SEARCH_METRICS as SEARCH_METRICS
-from ._worst_case import Search as Search
-from ._worst_case import SearchProblem as SearchProblem
-from ._worst_case import search_problem as search_problem
-from ._worst_case import worst_case_search as worst_case_search
-from ._worst_case_report import agreement as agreement
-from ._worst_case_report import monte_carlo_correlation as monte_carlo_correlation
-from ._worst_case_report import plot_search as plot_search
-from ._worst_case_report import plot_worst_traces as plot_worst_traces
-from ._worst_case_report import worst_case_report as worst_case_report
-from ._worst_case_report import write_worst_cases_csv as write_worst_cases_csv
+from . import paper as paper
+from . import physics as physics
+from . import sim as sim
+from . import sweep as sweep
+from . import tuning as tuning
+from . import variants as variants
+from . import worst_case as worst_case
+from .base import AddedMassModel as AddedMassModel
+from .base import Domain as Domain
+from .base import Dynamics as Dynamics
+from .base import PidSurface as PidSurface
+from .base import Smoothing as Smoothing
+from .base import TimeLaw as TimeLaw
+from .control import CASE_NAMES as CASE_NAMES
+from .control import GAIN_DOMAINS as GAIN_DOMAINS
+from .control import PAPER_TABLE3 as PAPER_TABLE3
+from .control import TABLE2 as TABLE2
+from .control import AdaptiveRates as AdaptiveRates
+from .control import Case as Case
+from .control import Disturbance as Disturbance
+from .control import Gains as Gains
+from .control import LoopState as LoopState
+from .control import Nominal as Nominal
+from .control import Surface as Surface
+from .control import TunedGains as TunedGains
+from .control import Wavelet as Wavelet
+from .control import adaptive_rates as adaptive_rates
+from .control import control_torque as control_torque
+from .control import gains_for as gains_for
+from .control import make_gains as make_gains
+from .control import paper_case as paper_case
+from .control import paper_cases as paper_cases
+from .control import stack as stack
+from .control import surface as surface
+from .control import unstack as unstack
+from .physics import Arm as Arm
+from .physics import IKResult as IKResult
+from .physics import LinkInertia as LinkInertia
+from .physics import PlantTerms as PlantTerms
+from .physics import SpatialArm as SpatialArm
+from .physics import added_mass_matrix as added_mass_matrix
+from .physics import added_mass_velocity_torque as added_mass_velocity_torque
+from .physics import buoyancy_torque as buoyancy_torque
+from .physics import coriolis_matrix as coriolis_matrix
+from .physics import coriolis_product as coriolis_product
+from .physics import drag_torque as drag_torque
+from .physics import forward_dynamics as forward_dynamics
+from .physics import forward_kinematics as forward_kinematics
+from .physics import geometric_jacobian as geometric_jacobian
+from .physics import gravity as gravity
+from .physics import hydrodynamic_torque as hydrodynamic_torque
+from .physics import inverse_kinematics as inverse_kinematics
+from .physics import jacobian_dot_qdot as jacobian_dot_qdot
+from .physics import link_frames as link_frames
+from .physics import link_inertia as link_inertia
+from .physics import make_arm as make_arm
+from .physics import mass_matrix as mass_matrix
+from .physics import paper_arm as paper_arm
+from .physics import plant_terms as plant_terms
+from .physics import pose_matrix as pose_matrix
+from .physics import position_jacobian as position_jacobian
+from .physics import spatial_arm as spatial_arm
+from .physics import to_urdf as to_urdf
+from .sim import METRIC_COLUMNS as METRIC_COLUMNS
+from .sim import PAPER_INITIAL_GUESS_DEG as PAPER_INITIAL_GUESS_DEG
+from .sim import PAPER_INITIAL_POSITION as PAPER_INITIAL_POSITION
+from .sim import PAPER_ORIENTATION as PAPER_ORIENTATION
+from .sim import Desired as Desired
+from .sim import Metrics as Metrics
+from .sim import Path as Path
+from .sim import Progress as Progress
+from .sim import Records as Records
+from .sim import Reference as Reference
+from .sim import Rollout as Rollout
+from .sim import SimConfig as SimConfig
+from .sim import desired_motion as desired_motion
+from .sim import initial_configuration as initial_configuration
+from .sim import initial_state as initial_state
+from .sim import loop_dynamics as loop_dynamics
+from .sim import make_path as make_path
+from .sim import make_reference as make_reference
+from .sim import paper_path as paper_path
+from .sim import rk4_step as rk4_step
+from .sim import simulate as simulate
+from .sim import simulate_batch as simulate_batch
+from .sim import simulate_jit as simulate_jit
+from .sim import vmap_simulate as vmap_simulate
 
 __version__ = importlib.metadata.version("jaxarm")
+
+__all__ = [
+    "AdaptiveRates",
+    "AddedMassModel",
+    "Arm",
+    "CASE_NAMES",
+    "Case",
+    "Desired",
+    "Disturbance",
+    "Domain",
+    "Dynamics",
+    "GAIN_DOMAINS",
+    "Gains",
+    "IKResult",
+    "LinkInertia",
+    "LoopState",
+    "METRIC_COLUMNS",
+    "Metrics",
+    "Nominal",
+    "PAPER_INITIAL_GUESS_DEG",
+    "PAPER_INITIAL_POSITION",
+    "PAPER_ORIENTATION",
+    "PAPER_TABLE3",
+    "Path",
+    "PidSurface",
+    "PlantTerms",
+    "Progress",
+    "Records",
+    "Reference",
+    "Rollout",
+    "SimConfig",
+    "Smoothing",
+    "SpatialArm",
+    "Surface",
+    "TABLE2",
+    "TimeLaw",
+    "TunedGains",
+    "Wavelet",
+    "__version__",
+    "adaptive_rates",
+    "added_mass_matrix",
+    "added_mass_velocity_torque",
+    "base",
+    "buoyancy_torque",
+    "control",
+    "control_torque",
+    "coriolis_matrix",
+    "coriolis_product",
+    "desired_motion",
+    "drag_torque",
+    "forward_dynamics",
+    "forward_kinematics",
+    "gains_for",
+    "geometric_jacobian",
+    "gravity",
+    "hydrodynamic_torque",
+    "initial_configuration",
+    "initial_state",
+    "inverse_kinematics",
+    "io",
+    "jacobian_dot_qdot",
+    "link_frames",
+    "link_inertia",
+    "loop_dynamics",
+    "make_arm",
+    "make_gains",
+    "make_path",
+    "make_reference",
+    "mass_matrix",
+    "oracle",
+    "paper",
+    "paper_arm",
+    "paper_case",
+    "paper_cases",
+    "paper_path",
+    "physics",
+    "plant_terms",
+    "pose_matrix",
+    "position_jacobian",
+    "rk4_step",
+    "sim",
+    "simulate",
+    "simulate_batch",
+    "simulate_jit",
+    "spatial_arm",
+    "stack",
+    "surface",
+    "sweep",
+    "to_urdf",
+    "tuning",
+    "unstack",
+    "variants",
+    "vmap_simulate",
+    "worst_case",
+]
+
+# Names of the flat 0.1 API that moved into a namespace: (module, name) of their new home.
+# They still resolve, with a DeprecationWarning that says where they live now.
+_MOVED = {
+    "christoffel_product": ("oracle", "christoffel_product"),
+    "Box": ("worst_case", "Box"),
+    "CaseRuns": ("paper", "CaseRuns"),
+    "DYNAMICS": ("base", "Dynamics"),
+    "Distribution": ("variants", "Distribution"),
+    "LITERAL": ("paper", "LITERAL"),
+    "LossScale": ("tuning", "LossScale"),
+    "LossWeights": ("tuning", "LossWeights"),
+    "PARAMS": ("variants", "PARAMS"),
+    "PID_SURFACES": ("base", "PidSurface"),
+    "PROGRESS_EVERY": ("sim", "PROGRESS_EVERY"),
+    "Param": ("variants", "Param"),
+    "PreparedChunk": ("sweep", "PreparedChunk"),
+    "ProgressChannel": ("sim", "ProgressChannel"),
+    "RUN_NAMES": ("paper", "RUN_NAMES"),
+    "SEARCH_METRICS": ("base", "SearchMetric"),
+    "Search": ("worst_case", "Search"),
+    "SearchProblem": ("worst_case", "SearchProblem"),
+    "SweepConfig": ("sweep", "SweepConfig"),
+    "SweepResult": ("sweep", "SweepResult"),
+    "TIME_LAWS": ("base", "TimeLaw"),
+    "TUNABLE_GAINS": ("tuning", "TUNABLE_GAINS"),
+    "TuneConfig": ("tuning", "TuneConfig"),
+    "TuneHistory": ("tuning", "TuneHistory"),
+    "TuneProblem": ("tuning", "TuneProblem"),
+    "VariantBatch": ("variants", "VariantBatch"),
+    "Variants": ("variants", "Variants"),
+    "acceleration": ("physics", "acceleration"),
+    "agreement": ("worst_case", "agreement"),
+    "batch_metrics": ("tuning", "batch_metrics"),
+    "case_figures": ("io", "case_figures"),
+    "compare_gains": ("tuning", "compare_gains"),
+    "findings": ("paper", "findings"),
+    "gain_scales": ("tuning", "gain_scales"),
+    "gains_to_raw": ("tuning", "gains_to_raw"),
+    "ik_tolerance": ("sim", "ik_tolerance"),
+    "load_gains": ("tuning", "load_gains"),
+    "load_sweep_config": ("sweep", "load_sweep_config"),
+    "load_tune_config": ("tuning", "load_tune_config"),
+    "make_optimizer": ("tuning", "make_optimizer"),
+    "make_variants": ("variants", "make_variants"),
+    "monte_carlo_correlation": ("worst_case", "monte_carlo_correlation"),
+    "parse_sweep_config": ("sweep", "parse_sweep_config"),
+    "parse_tune_config": ("tuning", "parse_tune_config"),
+    "plot_loss": ("tuning", "plot_loss"),
+    "plot_search": ("worst_case", "plot_search"),
+    "plot_worst_traces": ("worst_case", "plot_worst_traces"),
+    "prepare_chunk": ("sweep", "prepare_chunk"),
+    "progress_channel": ("sim", "progress_channel"),
+    "raw_to_gains": ("tuning", "raw_to_gains"),
+    "read_variants_csv": ("io", "read_variants_csv"),
+    "reproduce": ("paper", "reproduce"),
+    "results_table": ("io", "results_table"),
+    "rollout_loss": ("tuning", "rollout_loss"),
+    "run_cases": ("paper", "run_cases"),
+    "run_chunk": ("sweep", "run_chunk"),
+    "run_sweep": ("sweep", "run_sweep"),
+    "run_values": ("variants", "run_values"),
+    "sample_variants": ("variants", "sample_variants"),
+    "save_gains": ("tuning", "save_gains"),
+    "search_problem": ("worst_case", "search_problem"),
+    "spatial_plant_terms": ("physics", "spatial_plant_terms"),
+    "summarize": ("io", "summarize"),
+    "table_rows": ("paper", "table_rows"),
+    "tune": ("tuning", "tune"),
+    "tune_report": ("tuning", "tune_report"),
+    "tuning_config": ("tuning", "tuning_config"),
+    "tuning_problem": ("tuning", "tuning_problem"),
+    "uncertainty_box": ("worst_case", "uncertainty_box"),
+    "variant_batch": ("variants", "variant_batch"),
+    "with_overrides": ("variants._config", "with_overrides"),
+    "worst_case_report": ("worst_case", "worst_case_report"),
+    "worst_case_search": ("worst_case", "worst_case_search"),
+    "write_chunk": ("io", "write_chunk"),
+    "write_tables": ("paper", "write_tables"),
+    "write_worst_cases_csv": ("worst_case", "write_worst_cases_csv"),
+}
+_ENUM_TUPLES = {"PID_SURFACES", "TIME_LAWS", "DYNAMICS", "SEARCH_METRICS"}
+
+
+def __getattr__(name: str):
+    if name not in _MOVED:
+        raise AttributeError(f"module 'jaxarm' has no attribute {name!r}")
+    module, new_name = _MOVED[name]
+    value = getattr(importlib.import_module(f"jaxarm.{module}"), new_name)
+    new_place = f"jaxarm.{module.split('._')[0]}.{new_name}"
+    if name in _ENUM_TUPLES:  # the 0.1 tuples of strings are enums now
+        value = tuple(member.value for member in value)
+        new_place = f"tuple({new_place})"
+    warnings.warn(f"jaxarm.{name} moved: use {new_place}", DeprecationWarning, stacklevel=2)
+    return value

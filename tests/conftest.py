@@ -33,7 +33,7 @@ def tuning_setup(arm):
     """horizon -> (SimConfig for tuning rollouts, its Reference) on the paper's path."""
 
     def make(horizon):
-        config = ja.tuning_config(horizon)
+        config = ja.tuning.tuning_config(horizon)
         return config, ja.make_reference(arm, config)
 
     return make

@@ -14,3 +14,30 @@ def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=False) -> 
             np.asarray(a), np.asarray(b), rtol=rtol, atol=atol, equal_nan=equal_nan,
             err_msg=jax.tree_util.keystr(path),
         )  # fmt: skip
+
+
+class CompileEvents:
+    """Records the names of the functions JAX traces and compiles while it is active.
+
+    with CompileEvents() as events: ...; then events.traced and events.compiled.
+    """
+
+    TRACE = "/jax/core/compile/jaxpr_trace_duration"
+    COMPILE = "/jax/core/compile/backend_compile_duration"
+
+    def __init__(self):
+        self.traced: list[str] = []
+        self.compiled: list[str] = []
+
+    def _listen(self, event, duration, fun_name=None, **_):
+        if event == self.TRACE:
+            self.traced.append(fun_name)
+        elif event == self.COMPILE:
+            self.compiled.append(fun_name)
+
+    def __enter__(self):
+        jax.monitoring.register_event_duration_secs_listener(self._listen)
+        return self
+
+    def __exit__(self, *exc):
+        jax.monitoring.unregister_event_duration_listener(self._listen)

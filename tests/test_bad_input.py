@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm import _store
-from jaxarm._cli import main
+from jaxarm.cli import main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
@@ -37,7 +36,7 @@ def assert_one_line_error(code, err, command):
 
 
 def test_shipped_gains_reach_cases_4_and_5_only():
-    tuned = ja.load_gains(SHIPPED_GAINS)
+    tuned = ja.tuning.load_gains(SHIPPED_GAINS)
     assert tuned.controller == 4
     with_file = ja.paper_cases([1, 2, 3, 4, 5], tuned)
     for number, case in zip((1, 2, 3), with_file, strict=False):
@@ -52,9 +51,9 @@ def test_gains_files_cannot_redefine_a_comparison_controller(tmp_path):
     path = tmp_path / "gains.json"
     path.write_text(json.dumps({"controller": 2, "gains": {"alpha1": 0.93, "c1": 10.0}}))
     with pytest.raises(ValueError, match="alpha1 = 1 defines case 2"):
-        ja.load_gains(str(path))
+        ja.tuning.load_gains(str(path))
     path.write_text(json.dumps({"controller": 1, "gains": {"eps_r": 8.0, "k_r": 0.0}}))
-    law13 = ja.load_gains(str(path))
+    law13 = ja.tuning.load_gains(str(path))
     cases = ja.paper_cases([1, 4], law13)
     assert float(cases[0].gains.eps_r) == 8.0  # its own controller
     np.testing.assert_array_equal(cases[1].gains.eps_r, ja.paper_case(4).gains.eps_r)
@@ -67,13 +66,13 @@ def test_gains_files_cannot_redefine_a_comparison_controller(tmp_path):
 @pytest.mark.parametrize(
     ("gains", "named"),
     [
-        (None, "no gains file"),
+        (None, "no gains file (JSON)"),
         ([1, 2], "got list"),
         ({"controller": 4, "gains": {"k_r": [30, 31]}}, "gains.k_r must be a finite number"),
         ({"controller": 4, "gains": {"c1": "9"}}, "gains.c1 must be a finite number"),
         ({"gains": {"c1": 9.0}}, "controller"),
         ({"controller": 4, "gains": {"force_gain": [0.1, 0.2]}}, "force_gain must be a list of 3"),
-        ("{not json", "not a readable JSON"),
+        ("{not json", "not a readable gains file (JSON)"),
     ],
 )
 def test_bad_gains_files_are_one_line_errors(tmp_path, capsys, gains, named):
@@ -128,57 +127,57 @@ def test_tune_checks_its_output_and_config_before_training(tmp_path, capsys):
     ]
     for table, named in bad:
         with pytest.raises(ValueError, match=named):
-            ja.parse_tune_config({"tune": {**base, **table}}, tune_toml)
+            ja.tuning.parse_tune_config({"tune": {**base, **table}}, tune_toml)
     with pytest.raises(ValueError, match="loss.peak_torque"):
-        ja.parse_tune_config({"tune": base, "loss": {"peak_torque": math.nan}}, tune_toml)
+        ja.tuning.parse_tune_config({"tune": base, "loss": {"peak_torque": math.nan}}, tune_toml)
 
 
 # -- 4, 5. a sweep folder holds one sweep's chunks, written by one process -----------------
 
 
-def test_foreign_bad_and_overlapping_chunks_are_set_aside_or_refused(tmp_path, capsys):
+def test_foreign_bad_and_overlapping_chunks_are_set_aside_or_refused(tmp_path, caplog):
     folder = str(tmp_path / "sweep")
     manifest = {"config": {"variants": 2}, "seed": 0}
-    identity = _store.sweep_id(manifest)
-    chunks, _ = _store.open_folder(folder, manifest, runs=8)
+    identity = ja.io.sweep_id(manifest)
+    chunks, _ = ja.io.open_folder(folder, manifest, runs=8)
     zeros = ja.Metrics(*(np.zeros(4) for _ in ja.Metrics._fields))
-    _store.write_chunk(chunks, np.arange(4), zeros, identity)  # ours
-    _store.write_chunk(chunks, np.arange(4, 8), zeros, "0123456789abcdef")  # another sweep's
+    ja.io.write_chunk(chunks, np.arange(4), zeros, identity)  # ours
+    ja.io.write_chunk(chunks, np.arange(4, 8), zeros, "0123456789abcdef")  # another sweep's
     np.savez(os.path.join(chunks, "runs-00000009-00000010.npz"), rows=np.array([9, 10]),
              sweep_id=identity, **{f: np.zeros(2) for f in ja.Metrics._fields})  # fmt: skip
-    _, done = _store.open_folder(folder, manifest, runs=8)
-    err = capsys.readouterr().err
+    _, done = ja.io.open_folder(folder, manifest, runs=8)
+    err = caplog.text
     assert "belongs to sweep 0123456789abcdef" in err and "out of range" in err
-    assert [os.path.basename(p) for p in _store.chunk_files(chunks)] == [
+    assert [os.path.basename(p) for p in ja.io.chunk_files(chunks)] == [
         "runs-00000000-00000003.npz"
     ]
     assert done.tolist() == [True] * 4 + [False] * 4
     # the same runs in two files: an error naming both, before any run
-    _store.write_chunk(chunks, np.arange(2, 6), ja.Metrics(*(np.zeros(4),) * 10), identity)
+    ja.io.write_chunk(chunks, np.arange(2, 6), ja.Metrics(*(np.zeros(4),) * 10), identity)
     with pytest.raises(ValueError, match="hold the same runs"):
-        _store.open_folder(folder, manifest, runs=8)
+        ja.io.open_folder(folder, manifest, runs=8)
     os.remove(os.path.join(chunks, "runs-00000002-00000005.npz"))
     # a lost manifest: the chunks of this very sweep are adopted, a foreign one is not
     os.remove(os.path.join(folder, "manifest.json"))
-    _store.open_folder(folder, manifest, runs=8)
-    assert "adopting its 1 chunk file" in capsys.readouterr().err
+    ja.io.open_folder(folder, manifest, runs=8)
+    assert "adopting its 1 chunk file" in caplog.text
     os.remove(os.path.join(folder, "manifest.json"))
     with pytest.raises(ValueError, match="no manifest.json, nor any chunk of this sweep"):
-        _store.open_folder(folder, {**manifest, "seed": 1}, runs=8)
+        ja.io.open_folder(folder, {**manifest, "seed": 1}, runs=8)
 
 
 def test_a_second_writer_and_another_chunk_size_are_refused(tmp_path):
-    config = ja.load_sweep_config(SMOKE)
+    config = ja.sweep.load_sweep_config(SMOKE)
     folder = tmp_path / "sweep"
     folder.mkdir()
-    with _store.folder_lock(str(folder)):
+    with ja.io.folder_lock(str(folder)):
         with pytest.raises(ValueError, match="is in use by jaxarm pid"):
-            ja.run_sweep(config, str(folder), progress=False)
+            ja.sweep.run_sweep(config, str(folder), progress=False)
     # after the first writer is gone the folder opens again; a resumed sweep with another
     # chunk size would differ from an uninterrupted one, so it is refused
-    ja.run_sweep(config, str(folder), progress=False, max_chunks=0)
+    ja.sweep.run_sweep(config, str(folder), progress=False, max_chunks=0)
     with pytest.raises(ValueError, match="differs in: chunk"):
-        ja.run_sweep(config._replace(chunk=4), str(folder), progress=False, max_chunks=0)
+        ja.sweep.run_sweep(config._replace(chunk=4), str(folder), progress=False, max_chunks=0)
 
 
 # -- 9. the Python API names what is wrong --------------------------------------------------
@@ -203,7 +202,10 @@ def test_the_python_api_refuses_mixed_dtypes_and_malformed_fields(arm):
         (lambda: ja.paper_arm(dtype=jnp.int32), "float32 or float64"),
         (lambda: ja.paper_case(True), "unknown case"),
         (lambda: ja.paper_case(4, k_r=[30.0, 31.0]), "k_r must be a scalar"),
-        (lambda: ja.make_variants(ja.load_sweep_config(SMOKE), gains={"c1": 9.0}), "TunedGains"),
+        (
+            lambda: ja.variants.make_variants(ja.sweep.load_sweep_config(SMOKE), gains={"c1": 9.0}),
+            "TunedGains",
+        ),
     ]
     for make, named in bad:
         with pytest.raises(ValueError, match=named):

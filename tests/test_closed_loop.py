@@ -3,7 +3,7 @@
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import tree_allclose
+from helpers import CompileEvents, tree_allclose
 
 import jaxarm as ja
 
@@ -93,10 +93,10 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
     first, second = [], []
     quiet = ja.simulate_batch(arm, cases, reference, config).metrics
     ja.simulate_batch(arm, cases, reference, config, progress=first.append)
-    compiled = ja._closed_loop._simulate_batch._cache_size()
-    loud = ja.simulate_batch(arm, cases, reference, config, progress=second.append).metrics
-    assert ja._closed_loop._simulate_batch._cache_size() == compiled  # a new sink, no compile
-    step = ja.PROGRESS_EVERY * config.record_interval
+    with CompileEvents() as events:
+        loud = ja.simulate_batch(arm, cases, reference, config, progress=second.append).metrics
+    assert events.compiled == []  # a new sink, no compile
+    step = ja.sim.PROGRESS_EVERY * config.record_interval
     assert first == second == pytest.approx([step, 2 * step])  # every 100 records of 0.05 s
     for a, b in zip(quiet, loud, strict=True):
         np.testing.assert_array_equal(a, b)  # reporting changes nothing

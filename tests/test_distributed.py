@@ -21,7 +21,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
 SIZE = ["--variants", "2", "--chunk", "4"]  # 8 runs in 2 chunks
 FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false"
-PARAMETERS = ("variant", "controller", "diverged", *ja.load_sweep_config(SMOKE).params)
+PARAMETERS = ("variant", "controller", "diverged", *ja.sweep.load_sweep_config(SMOKE).params)
 
 
 def free_port() -> int:
@@ -31,7 +31,7 @@ def free_port() -> int:
 
 
 def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subprocess.Popen:
-    argv = [sys.executable, "-m", "jaxarm._cli", "sweep", SMOKE, *SIZE, "--out", str(out), *extra]
+    argv = [sys.executable, "-m", "jaxarm", "sweep", SMOKE, *SIZE, "--out", str(out), *extra]
     if process is not None:
         argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
                  "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
@@ -57,7 +57,7 @@ def one_process(tmp_path_factory):
     out = tmp_path_factory.mktemp("one") / "sweep"
     codes, outputs = finish([sweep(out)])
     assert codes == [0], outputs[0]
-    return ja.read_variants_csv(str(out / "variants.csv"))
+    return ja.io.read_variants_csv(str(out / "variants.csv"))
 
 
 def assert_same_table(table, expected):
@@ -70,7 +70,6 @@ def assert_same_table(table, expected):
                                        err_msg=name)  # fmt: skip
 
 
-@pytest.mark.slow
 def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process):
     # Both chunks come from pairs of processes: the first from a pair killed right after
     # writing it, the second from the pair restarted on the same folder, which must
@@ -93,10 +92,9 @@ def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process):
     codes, outputs = finish(pair(out))
     assert codes == [0, 0], outputs
     assert "4 runs computed" in outputs[0] and "4 read back" in outputs[0]
-    assert_same_table(ja.read_variants_csv(str(out / "variants.csv")), one_process)
+    assert_same_table(ja.io.read_variants_csv(str(out / "variants.csv")), one_process)
 
 
-@pytest.mark.slow
 def test_a_process_with_another_seed_is_refused_by_both(tmp_path):
     codes, outputs = finish(pair(tmp_path / "sweep", seeds=("0", "1")))
     assert codes == [2, 2], outputs

@@ -3,7 +3,6 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import jaxarm as ja
 
@@ -42,7 +41,6 @@ def simulate(arm, q0, qd0, h=1e-3, steps=10_000):
     return run(q0, qd0)
 
 
-@pytest.mark.slow
 def test_passive_arm_conserves_energy_without_drag():
     arm = ja.paper_arm(drag_coefficient=0.0)
     q0 = jnp.radians(jnp.array([10.0, 40.0, 20.0, 30.0, 50.0, 0.0]))
@@ -55,7 +53,6 @@ def test_passive_arm_conserves_energy_without_drag():
     assert drift < 1e-6 * float(kinetic.max())
 
 
-@pytest.mark.slow
 def test_drag_only_removes_energy():
     arm = ja.paper_arm()
     q0 = jnp.radians(jnp.array([10.0, 40.0, 20.0, 30.0, 50.0, 0.0]))

@@ -7,14 +7,12 @@ import jax
 import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import jaxarm as ja
 
-NAMES = ja.TUNABLE_GAINS
+NAMES = ja.tuning.TUNABLE_GAINS
 
 
-@pytest.mark.slow
 def test_gradient_matches_central_differences(arm, tuning_setup):
     config, reference = tuning_setup(20.0)
     # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
@@ -29,13 +27,13 @@ def test_gradient_matches_central_differences(arm, tuning_setup):
         disturbance=case.disturbance._replace(onset=jnp.asarray(5.0)),
         initial_offset=jnp.asarray([0.01, -0.01, 0.01]),
     )
-    problem = ja.TuneProblem(arm, ja.stack([case]), reference)
-    weights = ja.LossWeights(peak_torque=0.1, chattering=0.01)
-    scale = ja.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
-    raw = ja.gains_to_raw(case.gains, NAMES)
+    problem = ja.tuning.TuneProblem(arm, ja.stack([case]), reference)
+    weights = ja.tuning.LossWeights(peak_torque=0.1, chattering=0.01)
+    scale = ja.tuning.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    raw = ja.tuning.gains_to_raw(case.gains, NAMES)
 
     def loss(r):
-        return ja.rollout_loss(r, problem, config, weights, scale)[0]
+        return ja.tuning.rollout_loss(r, problem, config, weights, scale)[0]
 
     grad = jax.jit(jax.grad(loss))(raw)
     flat, unravel = jax.flatten_util.ravel_pytree(raw)

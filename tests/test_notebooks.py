@@ -18,7 +18,6 @@ def test_notebooks_are_committed_without_outputs():
                 assert not cell.outputs and cell.execution_count is None, f"{path.name} has outputs"
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs_in_short_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JAXARM_SMOKE", "1")

@@ -32,7 +32,6 @@ def error_norm(records):
     return np.linalg.norm(records.position - records.desired, axis=1)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["case1", "case4", "case5"])
 def test_steady_tracking_and_recovery(paper_runs, name):
     run = paper_runs[name]
@@ -44,7 +43,6 @@ def test_steady_tracking_and_recovery(paper_runs, name):
     assert run.metrics.settling_time < 30.0
 
 
-@pytest.mark.slow
 def test_force_estimate_converges_with_exact_model(paper_runs):
     run = paper_runs["constant_force"].records
     late = run.time > 300

@@ -7,7 +7,7 @@ import pytest
 from helpers import tree_allclose
 
 import jaxarm as ja
-from jaxarm._linalg import cholesky_solve
+from jaxarm.physics import cholesky_solve
 
 
 def random_states(n, seed):
@@ -112,7 +112,6 @@ def test_recursive_plant_in_float32():
         assert relative_error(getattr(new, field), getattr(old, field)) <= 1e-5, field
 
 
-@pytest.mark.slow
 def test_closed_loop_matches_the_oracle_over_20_s():
     arm = ja.paper_arm()
     cases = ja.stack([ja.paper_case(k) for k in (1, 2, 3, 4, 5)])

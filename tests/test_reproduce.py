@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm._cli import main
+from jaxarm.cli import main
 
 
 def test_a_short_horizon_runs_the_first_part_of_the_papers_path(arm):
@@ -46,7 +46,6 @@ def test_literal_reading_is_case_2s_only():
         ja.paper_case(2, pid_surface="printed")
 
 
-@pytest.mark.slow
 def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path, capsys):
     out = tmp_path / "rep"
     (out).mkdir()

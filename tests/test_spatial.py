@@ -5,7 +5,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxarm._spatial import Inertia, Transform, rigid_inertia, rigid_to_parent, skew, suffix_sums
+from jaxarm.physics.spatial import (
+    Inertia,
+    Transform,
+    rigid_inertia,
+    rigid_to_parent,
+    skew,
+    suffix_sums,
+)
 
 
 def random_rotations(rng, n):

@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm import _plots, _report, _sweep
 
 FAST = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -61,10 +60,10 @@ KR_RANDOM = 'k_r = { dist = "uniform", low = 20.0, high = 35.0, controllers = [2
 KR_DIVERGING = 'k_r = { dist = "grid", values = [30.0, 1.0e5], controllers = [2, 3, 4] }'
 
 
-def parse(text: str) -> ja.SweepConfig:
+def parse(text: str) -> ja.sweep.SweepConfig:
     import tomllib
 
-    return ja.parse_sweep_config(tomllib.loads(text), "test.toml")
+    return ja.sweep.parse_sweep_config(tomllib.loads(text), "test.toml")
 
 
 def config_text(kr: str = KR_RANDOM) -> str:
@@ -79,8 +78,8 @@ jax.config.update("jax_enable_x64", True)
 import tomllib
 import jaxarm as ja
 assert len(jax.devices()) == 8, jax.devices()
-config = ja.parse_sweep_config(tomllib.loads(open(sys.argv[1]).read()), "test.toml")
-result = ja.run_sweep(config, sys.argv[2], seed=1, plots=False, progress=False,
+config = ja.sweep.parse_sweep_config(tomllib.loads(open(sys.argv[1]).read()), "test.toml")
+result = ja.sweep.run_sweep(config, sys.argv[2], seed=1, plots=False, progress=False,
                       compiler_options=json.loads(sys.argv[3]))
 assert result.complete
 """
@@ -118,7 +117,7 @@ def baseline(sharded, tmp_path_factory):
     """One uninterrupted sweep, seed 1: 2 variants x 4 controllers, chunks of 4."""
     out = tmp_path_factory.mktemp("baseline")
     config = parse(config_text())
-    result = ja.run_sweep(
+    result = ja.sweep.run_sweep(
         config, str(out), seed=1, plots=False, progress=False, compiler_options=FAST
     )
     return config, result, out
@@ -131,7 +130,7 @@ def csv_text(folder) -> str:
 def test_sweep_equals_each_variant_alone(baseline):
     config, result, out = baseline
     assert result.complete and result.computed == 8
-    table = ja.read_variants_csv(str(out / "variants.csv"))
+    table = ja.io.read_variants_csv(str(out / "variants.csv"))
     assert len(table["variant"]) == 8 and not table["diverged"].any()
     sim = config.sim
     nominal = ja.paper_arm()
@@ -171,7 +170,8 @@ def test_sweep_equals_each_variant_alone(baseline):
 def test_plant_parameters_reach_the_plant_not_the_model():
     config = parse(config_text() + PLANT)
     assert config.plant_varies and not parse(config_text()).plant_varies
-    batch = ja.variant_batch(ja.make_variants(config, seed=5), np.arange(config.runs))
+    variants = ja.variants.make_variants(config, seed=5)
+    batch = ja.variants.variant_batch(variants, np.arange(config.runs))
     nominal = ja.paper_arm()
     for leaf, ref in zip(jax.tree.leaves(batch.model_arm), jax.tree.leaves(nominal), strict=True):
         np.testing.assert_array_equal(leaf, ref)  # the controller keeps the nominal arm
@@ -192,7 +192,7 @@ def test_plant_parameters_reach_the_plant_not_the_model():
 def test_interrupted_sweep_resumes_to_the_same_rows(baseline, tmp_path, monkeypatch):
     config, _, out = baseline
     calls = []
-    real = _sweep.run_chunk
+    real = ja.sweep.run_chunk
 
     def interrupt_second(*args, **kwargs):
         calls.append(1)
@@ -200,21 +200,22 @@ def test_interrupted_sweep_resumes_to_the_same_rows(baseline, tmp_path, monkeypa
             raise KeyboardInterrupt  # as if killed while the second chunk ran
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(_sweep, "run_chunk", interrupt_second)
+    # fault injection: the runner's own reference to the chunk function
+    monkeypatch.setattr("jaxarm.sweep._sweep.run_chunk", interrupt_second)
     with pytest.raises(KeyboardInterrupt):
-        ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
+        ja.sweep.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
                      compiler_options=FAST)  # fmt: skip
-    monkeypatch.setattr(_sweep, "run_chunk", real)
+    monkeypatch.setattr("jaxarm.sweep._sweep.run_chunk", real)
     chunks = sorted(os.listdir(tmp_path / "chunks"))
     assert chunks == ["runs-00000000-00000003.npz"]  # the first chunk, nothing half-written
     assert not (tmp_path / "variants.csv").exists()
     (tmp_path / "chunks" / ".tmp-1-runs-00000004-00000007.npz").write_bytes(b"half")
     (tmp_path / "chunks" / "runs-00000004-00000007.npz").write_bytes(b"not a zip")
 
-    partial = ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
+    partial = ja.sweep.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
                            compiler_options=FAST, max_chunks=0)  # fmt: skip
     assert not partial.complete and partial.computed == 0
-    resumed = ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
+    resumed = ja.sweep.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
                            compiler_options=FAST)  # fmt: skip
     assert resumed.complete and resumed.computed == 4  # only the missing chunk
     assert sorted(os.listdir(tmp_path / "chunks")) == [
@@ -223,25 +224,25 @@ def test_interrupted_sweep_resumes_to_the_same_rows(baseline, tmp_path, monkeypa
         "runs-00000004-00000007.npz.rejected",  # the unreadable one, set aside
     ]
     assert csv_text(tmp_path) == csv_text(out)  # row for row, digit for digit
-    again = ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False)
+    again = ja.sweep.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False)
     assert again.computed == 0 and csv_text(tmp_path) == csv_text(out)
 
     with pytest.raises(ValueError, match="different config or seed.*seed"):
-        ja.run_sweep(config, str(tmp_path), seed=2, plots=False, progress=False)
+        ja.sweep.run_sweep(config, str(tmp_path), seed=2, plots=False, progress=False)
     other = parse(config_text().replace("low = 0.8, high = 1.0 }", "low = 0.7, high = 1.0 }"))
     with pytest.raises(ValueError, match="different config or seed.*nominal_mass"):
-        ja.run_sweep(other, str(tmp_path), seed=1, plots=False, progress=False)
+        ja.sweep.run_sweep(other, str(tmp_path), seed=1, plots=False, progress=False)
 
 
 def test_same_seed_same_numbers_other_seed_other_numbers(baseline, tmp_path):
     config, _, out = baseline
-    same = ja.run_sweep(config, str(tmp_path / "same"), seed=1, plots=False, progress=False,
+    same = ja.sweep.run_sweep(config, str(tmp_path / "same"), seed=1, plots=False, progress=False,
                         compiler_options=FAST)  # fmt: skip
     assert same.computed == 8 and csv_text(tmp_path / "same") == csv_text(out)
-    ja.run_sweep(config, str(tmp_path / "other"), seed=2, plots=False, progress=False,
+    ja.sweep.run_sweep(config, str(tmp_path / "other"), seed=2, plots=False, progress=False,
                  compiler_options=FAST)  # fmt: skip
-    a = ja.read_variants_csv(str(out / "variants.csv"))
-    b = ja.read_variants_csv(str(tmp_path / "other" / "variants.csv"))
+    a = ja.io.read_variants_csv(str(out / "variants.csv"))
+    b = ja.io.read_variants_csv(str(tmp_path / "other" / "variants.csv"))
     for name, dist in config.params.items():
         applies = np.isin(a["controller"], dist.controllers or config.controllers)
         if dist.dist != "choice":
@@ -251,7 +252,7 @@ def test_same_seed_same_numbers_other_seed_other_numbers(baseline, tmp_path):
 
 def test_diverged_variants_are_counted_not_averaged(baseline, tmp_path):
     config = parse(config_text(KR_DIVERGING))  # variant 1 of cases 2-4: K_r = 1e5, unstable
-    result = ja.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
+    result = ja.sweep.run_sweep(config, str(tmp_path), seed=1, plots=False, progress=False,
                           compiler_options=FAST)  # fmt: skip
     table = result.table
     expected = (table["variant"] == 1) & (table["controller"] != 1)
@@ -274,8 +275,8 @@ def test_sharded_over_8_devices_equals_one_device(baseline, sharded):
     process, out = sharded
     output, _ = process.communicate(timeout=600)
     assert process.returncode == 0, output
-    one = ja.read_variants_csv(str(baseline[2] / "variants.csv"))
-    eight = ja.read_variants_csv(str(out / "variants.csv"))
+    one = ja.io.read_variants_csv(str(baseline[2] / "variants.csv"))
+    eight = ja.io.read_variants_csv(str(out / "variants.csv"))
     assert list(one) == list(eight)
     for name in one:
         np.testing.assert_allclose(eight[name], one[name], rtol=1e-10, atol=1e-14, err_msg=name)
@@ -324,19 +325,21 @@ def test_impossible_draws_and_bad_gains_are_refused_before_compiling(tmp_path):
     text = ('[sweep]\ncontrollers = [1, 4]\nvariants = 400\n[params]\n'
             'fluid_density = { dist = "normal", mean = 10.0, std = 5.0 }\n')  # fmt: skip
     with pytest.raises(ValueError, match="params.fluid_density: variant .* drew -"):
-        ja.run_sweep(parse(text), str(tmp_path / "a"), progress=False)
+        ja.sweep.run_sweep(parse(text), str(tmp_path / "a"), progress=False)
     ok = parse("[sweep]\ncontrollers = [1, 4]\nvariants = 2\n")
     with pytest.raises(ValueError, match="unknown gain"):
-        ja.run_sweep(ok, str(tmp_path / "b"), gains=ja.TunedGains(4, {"kr": 3.0}), progress=False)
+        ja.sweep.run_sweep(
+            ok, str(tmp_path / "b"), gains=ja.TunedGains(4, {"kr": 3.0}), progress=False
+        )
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "notes.txt").write_text("mine")
     with pytest.raises(ValueError, match="not empty"):
-        ja.run_sweep(ok, str(tmp_path / "c"), progress=False)
+        ja.sweep.run_sweep(ok, str(tmp_path / "c"), progress=False)
     assert not os.path.exists(tmp_path / "a" / "manifest.json")
 
 
 def test_cli_refuses_a_bad_config(tmp_path, capsys):
-    from jaxarm._cli import main
+    from jaxarm.cli import main
 
     bad = tmp_path / "bad.toml"
     bad.write_text("[sweep]\ncontrollers = [1]\nvariants = 2\nspeed = 3\n")
@@ -354,30 +357,30 @@ def test_draws_depend_on_seed_name_and_index_only():
               'k_r = { dist = "normal", mean = 30.0, std = 3.0, low = 25.0 }\n'
               'c1 = { dist = "grid", values = [8.0, 9.0] }\n'
               'c2 = { dist = "grid", values = [5.0, 6.0, 7.0] }\n')  # fmt: skip
-    short = ja.sample_variants(parse(base.format(n=5) + params), 3)
-    long = ja.sample_variants(parse(base.format(n=12) + params), 3)
+    short = ja.variants.sample_variants(parse(base.format(n=5) + params), 3)
+    long = ja.variants.sample_variants(parse(base.format(n=12) + params), 3)
     for name in short:
         np.testing.assert_array_equal(short[name], long[name][:5])
     assert long["k_r"].min() >= 25.0
     np.testing.assert_array_equal(long["c1"][:6], [8, 8, 8, 9, 9, 9])  # first grid slowest
     np.testing.assert_array_equal(long["c2"][:6], [5, 6, 7, 5, 6, 7])
     np.testing.assert_array_equal(long["c1"][6:], long["c1"][:6])
-    fewer = ja.sample_variants(parse(base.format(n=5) + params.splitlines()[0]), 3)
+    fewer = ja.variants.sample_variants(parse(base.format(n=5) + params.splitlines()[0]), 3)
     np.testing.assert_array_equal(fewer["onset"], short["onset"])  # other draws do not matter
-    assert not np.array_equal(ja.sample_variants(parse(base.format(n=5) + params), 4)["onset"],
-                              short["onset"])  # fmt: skip
+    other = ja.variants.sample_variants(parse(base.format(n=5) + params), 4)
+    assert not np.array_equal(other["onset"], short["onset"])
     grid_only = parse("[sweep]\ncontrollers = [2]\n[params]\n" + params.split("\n", 2)[2])
     assert grid_only.variants == 6  # a grid alone sets the number of variants
 
 
 @pytest.mark.parametrize("name", ["smoke", "robustness", "gains"])
 def test_shipped_configs_load_and_draw(name):
-    config = ja.load_sweep_config(os.path.join(ROOT, "sweeps", f"{name}.toml"))
+    config = ja.sweep.load_sweep_config(os.path.join(ROOT, "sweeps", f"{name}.toml"))
     assert {1, 2, 3, 4} <= set(config.controllers) or name == "gains"
-    variants = ja.make_variants(config, seed=0)
-    batch = ja.variant_batch(variants, np.arange(min(config.runs, 16)))
+    variants = ja.variants.make_variants(config, seed=0)
+    batch = ja.variants.variant_batch(variants, np.arange(min(config.runs, 16)))
     for key, values in batch.values.items():
-        assert ja.PARAMS[key].domain.contains(values).all(), key
+        assert ja.variants.PARAMS[key].domain.contains(values).all(), key
     ja.make_gains(**{k: v[0] for k, v in zip(ja.Gains._fields, batch.cases.gains, strict=True)})
 
 
@@ -393,12 +396,12 @@ def test_plots_from_a_table(tmp_path):
         E_f=rng.uniform(1, 10, n),
         diverged=np.arange(n) == 3,
     )
-    paths = _plots.plot_cdfs(table, (2, 4), str(tmp_path))
-    paths += _plots.plot_sensitivity(table, ["onset", "k_r"], (2, 4), str(tmp_path))
+    paths = ja.io.plot_cdfs(table, (2, 4), str(tmp_path))
+    paths += ja.io.plot_sensitivity(table, ["onset", "k_r"], (2, 4), str(tmp_path))
     assert [os.path.basename(p) for p in paths] == ["cdf_E_t.png", "cdf_E_f.png",
                                                     "sensitivity.png"]  # fmt: skip
     assert all(os.path.getsize(p) > 1000 for p in paths)
-    assert _report.worst_runs(table, (2, 4)) == {
+    assert ja.io.worst_runs(table, (2, 4)) == {
         c: int(np.flatnonzero((table["controller"] == c) & ~table["diverged"])[
             np.argmax(table["E_t"][(table["controller"] == c) & ~table["diverged"]])])
         for c in (2, 4)
@@ -415,14 +418,14 @@ def _read(root, path):
     return node[..., int(index[:-1])] if index else node
 
 
-@pytest.mark.parametrize("name", list(ja.PARAMS))
+@pytest.mark.parametrize("name", list(ja.variants.PARAMS))
 def test_every_parameter_reaches_its_target_and_nothing_else(name):
-    param = ja.PARAMS[name]
+    param = ja.variants.PARAMS[name]
     value = 0.5 if param.domain.high == 1.0 else 0.37  # inside every domain, unlike any default
     config = parse(f"[sweep]\ncontrollers = [4]\nvariants = 1\n[params]\n{name} = {value}\n")
-    batch = ja.variant_batch(ja.make_variants(config), [0])
-    plain = ja.variant_batch(
-        ja.make_variants(parse("[sweep]\ncontrollers = [4]\nvariants = 1\n")), [0]
+    batch = ja.variants.variant_batch(ja.variants.make_variants(config), [0])
+    plain = ja.variants.variant_batch(
+        ja.variants.make_variants(parse("[sweep]\ncontrollers = [4]\nvariants = 1\n")), [0]
     )
     assert config.plant_varies == (param.side == "plant")
     base_arm = jax.tree.map(lambda x: np.asarray(x)[None], ja.paper_arm())

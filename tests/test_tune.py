@@ -8,14 +8,14 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import pytest
+from helpers import CompileEvents
 
 import jaxarm as ja
 
-NAMES = ja.TUNABLE_GAINS
+NAMES = ja.tuning.TUNABLE_GAINS
 UNIT_INTERVAL = [n for n in NAMES if ja.GAIN_DOMAINS[n] == ja.GAIN_DOMAINS["alpha1"]]
 
 
-@pytest.mark.slow
 def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
     config, reference = tuning_setup(1.0)
     rng = np.random.default_rng(0)
@@ -34,15 +34,15 @@ def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
         offset = on_path if i % 4 == 0 else jnp.asarray(rng.normal(scale=0.05, size=3))
         cases.append(case._replace(gains=gains, initial_offset=offset))
     batch = ja.stack(cases)
-    scale = ja.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
+    scale = ja.tuning.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
 
     def loss_one(raw, case):
-        one = ja.TuneProblem(arm, jax.tree.map(lambda x: x[None], case), reference)
-        return ja.rollout_loss(raw, one, config, ja.LossWeights(), scale)[0]
+        one = ja.tuning.TuneProblem(arm, jax.tree.map(lambda x: x[None], case), reference)
+        return ja.tuning.rollout_loss(raw, one, config, ja.tuning.LossWeights(), scale)[0]
 
     # The gradient with respect to what is tuned: the unconstrained parameters. (A gain
     # at 0, such as K_r in law (13), maps to raw = -inf, where softplus' slope is 0.)
-    raws = jax.vmap(lambda g: ja.gains_to_raw(g, NAMES))(batch.gains)
+    raws = jax.vmap(lambda g: ja.tuning.gains_to_raw(g, NAMES))(batch.gains)
     # XLA -O0 without fusion emitters: a third of the compile, the same finiteness
     fast = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
     grads = jax.jit(jax.vmap(jax.grad(loss_one)), compiler_options=fast)(raws, batch)
@@ -50,7 +50,6 @@ def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
         assert bool(jnp.all(jnp.isfinite(leaf)))
 
 
-@pytest.mark.slow
 def test_a_few_adam_steps_lower_the_loss(arm, tuning_setup):
     config, reference = tuning_setup(2.0)
     train = ja.stack([ja.paper_case(4), ja.paper_case(5)])
@@ -58,10 +57,12 @@ def test_a_few_adam_steps_lower_the_loss(arm, tuning_setup):
         ja.paper_case(n)._replace(initial_offset=jnp.asarray(offset))
         for n, offset in ((4, [0.01, 0.0, -0.01]), (5, [-0.01, 0.01, 0.0]))
     ])  # fmt: skip
-    optimizer = ja.make_optimizer(0.05, 4, "constant", clip_norm=1.0)
+    optimizer = ja.tuning.make_optimizer(0.05, 4, "constant", clip_norm=1.0)
     lines = []
-    _, history = ja.tune(
-        ja.TuneProblem(arm, train, reference), ja.TuneProblem(arm, held, reference), config,
+    _, history = ja.tuning.tune(
+        ja.tuning.TuneProblem(arm, train, reference),
+        ja.tuning.TuneProblem(arm, held, reference),
+        config,
         ("c1", "c2", "c0", "phi", "k_r"), iterations=4, optimizer=optimizer, log=lines.append,
     )  # fmt: skip
     assert len(lines) == 4
@@ -70,47 +71,41 @@ def test_a_few_adam_steps_lower_the_loss(arm, tuning_setup):
 
     # A second call with the same shapes (a notebook's next run) traces neither the
     # rollout nor its gradient again: only its own small optimizer step.
-    traced = []
-
-    def listen(event, duration, fun_name=None, **_):
-        if event == "/jax/core/compile/jaxpr_trace_duration":
-            traced.append(fun_name)
-
-    jax.monitoring.register_event_duration_secs_listener(listen)
-    try:
-        ja.tune(
-            ja.TuneProblem(arm, train, reference), ja.TuneProblem(arm, held, reference), config,
+    with CompileEvents() as events:
+        ja.tuning.tune(
+            ja.tuning.TuneProblem(arm, train, reference),
+            ja.tuning.TuneProblem(arm, held, reference),
+            config,
             ("c1", "c2", "c0", "phi", "k_r"), iterations=1, optimizer=optax.adam(0.01),
             log=lambda line: None,
         )  # fmt: skip
-    finally:
-        jax.monitoring.unregister_event_duration_listener(listen)
+    traced = events.traced
     assert traced and not any("loss" in name or "metrics" in name for name in traced), traced
 
 
 def test_reparametrisation_round_trips_and_stays_admissible():
     gains = ja.make_gains()
-    for scales in (None, ja.gain_scales(gains, NAMES[:-1])):
-        raw = ja.gains_to_raw(gains, NAMES[:-1], scales)
-        back = ja.raw_to_gains(raw, gains, scales)
+    for scales in (None, ja.tuning.gain_scales(gains, NAMES[:-1])):
+        raw = ja.tuning.gains_to_raw(gains, NAMES[:-1], scales)
+        back = ja.tuning.raw_to_gains(raw, gains, scales)
         for name in NAMES[:-1]:
             np.testing.assert_allclose(getattr(back, name), getattr(gains, name), rtol=1e-12)
     # Scaled, every positive gain starts at raw = 0 and moves by the same fraction per unit.
-    scales = ja.gain_scales(gains, NAMES[:-1])
-    raw = ja.gains_to_raw(gains, NAMES[:-1], scales)
+    scales = ja.tuning.gain_scales(gains, NAMES[:-1])
+    raw = ja.tuning.gains_to_raw(gains, NAMES[:-1], scales)
     positive = [n for n in NAMES[:-1] if n not in UNIT_INTERVAL]
     np.testing.assert_allclose(
         np.concatenate([np.ravel(raw[n]) for n in positive]), 0.0, atol=1e-12
     )
-    moved = ja.raw_to_gains({n: raw[n] + 1.0 for n in positive}, gains, scales)
+    moved = ja.tuning.raw_to_gains({n: raw[n] + 1.0 for n in positive}, gains, scales)
     ratios = np.concatenate([np.ravel(getattr(moved, n) / getattr(gains, n)) for n in positive])
     np.testing.assert_allclose(ratios, jax.nn.softplus(1.0) / np.log(2.0), rtol=1e-12)
     wild = {
         k: v + 50.0 * jnp.sign(jnp.sin(jnp.arange(v.size).reshape(v.shape) + 1))
         for k, v in raw.items()
     }
-    wild_gains = ja.raw_to_gains(wild, gains)
+    wild_gains = ja.tuning.raw_to_gains(wild, gains)
     assert 0 < float(wild_gains.alpha1) <= 1 and 0 < float(wild_gains.alpha3) <= 1
     assert all(float(jnp.min(getattr(wild_gains, n))) >= 0 for n in NAMES[:-1])
     with pytest.raises(ValueError, match="cannot tune"):
-        ja.tune(None, None, None, ("alpha2",), iterations=1, optimizer=optax.sgd(1.0))
+        ja.tuning.tune(None, None, None, ("alpha2",), iterations=1, optimizer=optax.sgd(1.0))

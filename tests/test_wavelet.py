@@ -23,7 +23,7 @@ def random_net(rng, n=6, m=8, dtype=jnp.float64):
 def test_closed_form_matches_the_vjp(dtype):
     rng = np.random.default_rng(3)
     gains = (jnp.asarray(0.7, dtype), jnp.asarray(1.3, dtype), jnp.asarray(0.4, dtype))
-    law = jax.jit(jax.vmap(lambda net, s: ja._wavelet.adaptation(net, s, *gains)))
+    law = jax.jit(jax.vmap(lambda net, s: ja.control.adaptation(net, s, *gains)))
     ref = jax.jit(jax.vmap(lambda net, s: oracle.adaptation_by_vjp(net, s, *gains)))
     nets = [random_net(rng, dtype=dtype) for _ in range(16)]
     s = jnp.asarray(rng.normal(size=(16, 6)), dtype)

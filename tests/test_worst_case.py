@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import jaxarm as ja
-from jaxarm._cli import main
+from jaxarm.cli import main
 
 # XLA -O0 without the fusion emitters: a third of the compile time, the same numbers to
 # rounding (the central differences below decide at 1e-4)
@@ -40,8 +40,8 @@ force_scale = { dist = "choice", values = [0.5, 1.0] }
 
 @pytest.fixture(scope="module")
 def problem():
-    config = ja.parse_sweep_config(tomllib.loads(CONFIG), "box.toml")
-    return ja.search_problem(config, 4, metric="max_error_after_onset", starts=2, seed=0,
+    config = ja.sweep.parse_sweep_config(tomllib.loads(CONFIG), "box.toml")
+    return ja.worst_case.search_problem(config, 4, metric="max_error_after_onset", starts=2, seed=0,
                              compiler_options=FAST)  # fmt: skip
 
 
@@ -61,7 +61,6 @@ def test_the_box_holds_the_continuous_parameters(problem):
     assert set(ratio.tolist()) <= {0.5, 1.0}
 
 
-@pytest.mark.slow
 def test_gradient_matches_central_differences_plant_side_included(problem):
     values = problem.drawn.copy()
     (_, base), grad = problem.gradient(values, *problem.args)
@@ -77,15 +76,14 @@ def test_gradient_matches_central_differences_plant_side_included(problem):
         np.testing.assert_allclose(grad[:, j], fd, rtol=1e-4, err_msg=name)
 
 
-@pytest.mark.slow
 def test_search_climbs_to_the_bound_and_beats_random_search(problem):
     # The error after the onset is the disturbance's alone: it grows with torque_scale.
-    alone = ja.worst_case_search(problem, iterations=8, learning_rate=1.5,
+    alone = ja.worst_case.worst_case_search(problem, iterations=8, learning_rate=1.5,
                                  free=("torque_scale",))  # fmt: skip
     np.testing.assert_array_equal(alone.values[:, 1], problem.drawn[:, 1])  # the rest stays
     assert np.all(alone.values[:, 0] > 1.45), alone.values  # 95 % of the way to 1.5
     assert np.all(np.diff(alone.history, axis=0) >= -1e-12)  # ascent, start by start
-    both = ja.worst_case_search(problem, iterations=6, learning_rate=1.0, seed=3)
+    both = ja.worst_case.worst_case_search(problem, iterations=6, learning_rate=1.0, seed=3)
     inside = (both.values >= problem.box.low) & (both.values <= problem.box.high)
     assert inside.all()
     assert len(both.random_printed) >= both.rollouts - len(problem.drawn)  # same compute
@@ -107,13 +105,12 @@ def _stop_at(text):
 
 @pytest.fixture(scope="module")
 def finished(problem):
-    return ja.worst_case_search(problem, iterations=2, learning_rate=1.0)
+    return ja.worst_case.worst_case_search(problem, iterations=2, learning_rate=1.0)
 
 
-@pytest.mark.slow
 def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, finished, tmp_path):
     path = str(tmp_path / "search.npz")
-    run = lambda log, iterations=2: ja.worst_case_search(
+    run = lambda log, iterations=2: ja.worst_case.worst_case_search(
         problem, iterations=iterations, learning_rate=1.0, checkpoint=path, log=log
     )
     with pytest.raises(_Stop):  # killed in the ascent's second step
@@ -142,9 +139,8 @@ def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, 
         run(None, iterations=3)
 
 
-@pytest.mark.slow
 def test_worst_traces_are_rerun_and_plotted(problem, finished, tmp_path):
-    paths = ja.plot_worst_traces(problem, finished, str(tmp_path))
+    paths = ja.worst_case.plot_worst_traces(problem, finished, str(tmp_path))
     assert [p.rsplit("/", 1)[1] for p in paths] == [
         "case4_worst_errors.png", "case4_worst_torques.png"
     ]  # fmt: skip
@@ -160,12 +156,12 @@ def test_monte_carlo_ranking_and_agreement():
     values[:, 2] = 0.5  # held fixed
     metric = values[:, 0] ** 3 + 0.1 * rng.random(200)  # monotone in the first alone
     metric[::10] = np.inf  # diverged: left out
-    box = ja.Box(("a", "b", "c"), np.zeros(3), np.ones(3), np.zeros(3, bool))
-    search = ja.Search(4, box, np.zeros((2, 1)), values[:1], metric[:1], 1.0, 1.0,
+    box = ja.worst_case.Box(("a", "b", "c"), np.zeros(3), np.ones(3), np.zeros(3, bool))
+    search = ja.worst_case.Search(4, box, np.zeros((2, 1)), values[:1], metric[:1], 1.0, 1.0,
                        values, metric, np.array([0.0, 2.0, 1.0]), 0.0)  # fmt: skip
-    rho = ja.monte_carlo_correlation(search)
+    rho = ja.worst_case.monte_carlo_correlation(search)
     assert rho[0] > 0.9 and abs(rho[1]) < 0.2 and rho[2] == 0.0
-    sentence = ja.agreement(search, top=1)
+    sentence = ja.worst_case.agreement(search, top=1)
     assert "by gradient: b" in sentence and "by Monte Carlo: a" in sentence
     assert sentence.endswith("in both: none.")
 

@@ -18,14 +18,18 @@ import jaxarm as ja  # noqa: E402
 
 TUNING_SECONDS = 588.0  # wall time of the tuning run that wrote gains.json (docs/tune/log.txt)
 
-tc = ja.load_tune_config("sweeps/tune.toml")
-held = ja.tuning_problem(tc, tc.heldout_variants, tc.heldout_seed_offset, ja.tuning_config(1.0))
+tc = ja.tuning.load_tune_config("sweeps/tune.toml")
+held = ja.tuning.tuning_problem(
+    tc, tc.heldout_variants, tc.heldout_seed_offset, ja.tuning.tuning_config(1.0)
+)
 start = jax.tree.map(lambda x: x[0], held.cases.gains)
-tuned_values = ja.load_gains("docs/tune/gains.json").gains
+tuned_values = ja.tuning.load_gains("docs/tune/gains.json").gains
 tuned = start._replace(**{k: jnp.asarray(v) for k, v in tuned_values.items()})
 tic = time.perf_counter()
-rows = ja.compare_gains(held, {"Table 2": start, "tuned": tuned}, 1000.0)
-text = ja.tune_report(rows, tc._replace(heldout_horizon=1000.0), tuned, start, TUNING_SECONDS)
+rows = ja.tuning.compare_gains(held, {"Table 2": start, "tuned": tuned}, 1000.0)
+text = ja.tuning.tune_report(
+    rows, tc._replace(heldout_horizon=1000.0), tuned, start, TUNING_SECONDS
+)
 with open("docs/tune/heldout_1000s.md", "w") as f:
     f.write(text)
 print(text, f"\n{time.perf_counter() - tic:.0f} s")

@@ -1,0 +1,79 @@
+"""Every mode of jaxarm, one enum per kind.
+
+Each is a `StrEnum`: its members equal their strings, so `SimConfig(dynamics="autodiff")`
+and `SimConfig(dynamics=Dynamics.AUTODIFF)` are the same static setting (same hash, same
+compiled program). `parse` turns a user's string into a member, or refuses it in one
+line that names the setting and the choices.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import TypeVar
+
+E = TypeVar("E", bound=enum.StrEnum)
+
+
+class Dynamics(enum.StrEnum):
+    """Which implementation of the plant a closed loop runs."""
+
+    RECURSIVE = "recursive"  # spatial recursions (`jaxarm.plant_terms`), the default
+    AUTODIFF = "autodiff"  # the slower oracle (`jaxarm.oracle.plant_terms`)
+
+
+class TimeLaw(enum.StrEnum):
+    """How the path's arc length is traversed in time."""
+
+    QUINTIC = "quintic"  # 10τ³ - 15τ⁴ + 6τ⁵: C², at rest at both ends
+    LINEAR = "linear"  # constant speed
+
+
+class AddedMassModel(enum.StrEnum):
+    """How the added mass's velocity terms are read (both share M_A(q))."""
+
+    LAGRANGIAN = "lagrangian"  # the fluid's kinetic energy in the Lagrangian: energy-consistent
+    MORISON = "morison"  # Morison's force on the normal acceleration of each strip
+
+
+class PidSurface(enum.StrEnum):
+    """How case 2's PID surface, Eq. (36), is read."""
+
+    INTEGRAL = "integral"  # Eq. (9) with α₁ = α₂ = 1 and no outer integral (the default)
+    LITERAL = "literal"  # Eq. (36) as printed
+
+
+class Schedule(enum.StrEnum):
+    """The learning-rate schedule of gain tuning."""
+
+    CONSTANT = "constant"
+    COSINE = "cosine"
+
+
+class ParamMode(enum.StrEnum):
+    """How a sweep parameter's value is applied to its target."""
+
+    SET = "set"
+    SCALE = "scale"
+    ADD = "add"
+
+
+class SearchMetric(enum.StrEnum):
+    """The metrics a worst-case search can maximise."""
+
+    MAX_ERROR_AFTER_ONSET = "max_error_after_onset"
+    E_T = "e_t"
+    E_F = "e_f"
+    PEAK_TORQUE = "peak_torque"
+
+
+def choices(kind: type[enum.StrEnum]) -> str:
+    """The members' strings, for messages: "quintic, linear"."""
+    return ", ".join(member.value for member in kind)
+
+
+def parse(kind: type[E], value, where: str) -> E:
+    """`value` as a member of `kind`, or a one-line ValueError naming `where`."""
+    try:
+        return kind(value)
+    except ValueError:
+        raise ValueError(f"{where} must be one of {choices(kind)}, got {value!r}") from None

@@ -1,0 +1,138 @@
+"""Reports of many runs: the per-run table, per-controller statistics, Markdown tables.
+
+Statistics are over the runs that did not diverge; diverged runs are counted,
+never averaged in.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control._cases import CASE_NAMES, SAME_CONTROLLER
+from ..sim._metrics import METRIC_COLUMNS
+from ..variants._variants import Variants, run_values
+from ._store import write_csv, write_text
+
+SUMMARY_COLUMNS = ("controller", "name", "metric", "unit", "variants", "diverged",
+                   "median", "p95", "worst")  # fmt: skip
+
+
+def markdown_table(header, rows) -> list[str]:
+    """Lines of a Markdown table: header cells, then one line per row of cells."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+
+
+def fmt(x: float) -> str:
+    """4 significant digits; "-" for NaN (no run to take a statistic of)."""
+    return "-" if math.isnan(x) else f"{x:.4g}"
+
+
+def results_table(variants: Variants, metrics: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The variants.csv columns: variant, controller, parameters, metrics, diverged.
+
+    Args:
+        variants: from `make_variants`.
+        metrics: `Metrics` field -> (runs,) array, every run of the sweep.
+
+    Returns:
+        Column name -> (runs,) array, runs in order. Runs that went NaN show NaN metrics.
+    """
+    rows = np.arange(variants.config.runs)
+    count = len(variants.config.controllers)
+    values = run_values(variants, rows)
+    table = dict(
+        variant=rows // count,
+        controller=np.asarray(variants.config.controllers)[rows % count],
+        **values,
+    )
+    # A run that went NaN has NaN torques; its RMS errors would read 0 (the square
+    # roots map NaN to 0), so every metric of it is NaN here.
+    blown = ~(np.isfinite(metrics["peak_torque"]) & np.isfinite(metrics["torque_variation"]))
+    for column, field, _ in METRIC_COLUMNS:
+        table[column] = np.where(blown, np.nan, metrics[field])
+    table["diverged"] = metrics["diverged"] | blown
+    return table
+
+
+def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
+    """Per controller and metric: median, 95th percentile and worst over the runs
+    that did not diverge, and how many diverged (never averaged in).
+
+    Args:
+        table: from `results_table` (or read back from variants.csv).
+        controllers: the paper cases, in order.
+
+    Returns:
+        Rows with the `SUMMARY_COLUMNS` (statistics NaN when every run diverged).
+    """
+    out = []
+    for c in controllers:
+        mine = table["controller"] == c
+        diverged = np.asarray(table["diverged"], bool)[mine]
+        for column, _, unit in METRIC_COLUMNS:
+            x = np.asarray(table[column], float)[mine][~diverged]
+            stats = (
+                (float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x)))
+                if len(x)
+                else (math.nan,) * 3
+            )
+            out.append(
+                dict(controller=int(c), name=CASE_NAMES[int(c)], metric=column, unit=unit,
+                     variants=int(mine.sum()), diverged=int(diverged.sum()),
+                     median=stats[0], p95=stats[1], worst=stats[2])
+            )  # fmt: skip
+    return out
+
+
+def worst_runs(table: dict, controllers) -> dict[int, int]:
+    """controller -> run index of its largest E_t among the runs that did not diverge."""
+    out = {}
+    ok = ~np.asarray(table["diverged"], bool)
+    for c in controllers:
+        mine = np.flatnonzero(ok & (table["controller"] == c))
+        if len(mine):
+            out[int(c)] = int(mine[np.argmax(np.asarray(table["E_t"])[mine])])
+    return out
+
+
+def write_summary_csv(path: str, summary: list[dict]) -> str:
+    return write_csv(path, SUMMARY_COLUMNS, ([row[c] for c in SUMMARY_COLUMNS] for row in summary))
+
+
+def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
+    config = variants.config
+    sim = config.sim
+    varied = ", ".join(config.params) or "nothing"
+    lines = [
+        f"# Sweep `{config.name}`: {config.variants} variants x {len(config.controllers)} "
+        f"controllers, seed {variants.seed}",
+        "",
+        f"{sim.horizon:g} s simulated (path over {sim.path_duration or sim.horizon:g} s), "
+        f"RK4 step {sim.step:g} s, metrics sampled every {sim.record_interval:g} s; "
+        f"diverged: NaN/inf or a position error above {sim.divergence_bound:g} m. "
+        f"Varied: {varied}.",
+        "Statistics are over the runs that did not diverge; diverged runs are only counted.",
+    ]
+    if variants.gains is not None:
+        tuned = [c for c in config.controllers if c in SAME_CONTROLLER[variants.gains.controller]]
+        lines.append(
+            f"Tuned gains (for case {variants.gains.controller}) in case(s) "
+            f"{', '.join(map(str, tuned)) or 'none'}; the others run Table 2."
+        )
+    for c in config.controllers:
+        rows = [r for r in summary if r["controller"] == c]
+        lines += [
+            "",
+            f"## case {c}: {CASE_NAMES[c]} ({rows[0]['variants']} variants, "
+            f"{rows[0]['diverged']} diverged)",
+            "",
+        ]
+        lines += markdown_table(
+            ("metric", "unit", "median", "95th percentile", "worst"),
+            ((r["metric"], r["unit"], fmt(r["median"]), fmt(r["p95"]), fmt(r["worst"]))
+             for r in rows),
+        )  # fmt: skip
+    return write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,21 @@
+"""The paper's study: its five cases, Table 3 and the figures (`jaxarm reproduce`)."""
+
+from ._reproduce import LITERAL as LITERAL
+from ._reproduce import RUN_NAMES as RUN_NAMES
+from ._reproduce import CaseRuns as CaseRuns
+from ._reproduce import findings as findings
+from ._reproduce import reproduce as reproduce
+from ._reproduce import run_cases as run_cases
+from ._reproduce import table_rows as table_rows
+from ._reproduce import write_tables as write_tables
+
+__all__ = [
+    "CaseRuns",
+    "LITERAL",
+    "RUN_NAMES",
+    "findings",
+    "reproduce",
+    "run_cases",
+    "table_rows",
+    "write_tables",
+]

@@ -1,0 +1,330 @@
+"""`jaxarm reproduce`: the paper's five cases, Table 3 with its seed spread, the figures.
+
+Every case runs under several draws of â(0) ~ U[0, 1] (the paper draws it and
+gives no seed) in one vmapped batch; Table 3 reports the documented seed's
+value and the range over the seeds, and each qualitative claim of the paper is
+decided on every seed. Case 2 also runs under the literal reading of Eq. (36).
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import time
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+from ..base._budget import check_records, check_reference
+from ..control._cases import (
+    CASE_NAMES,
+    PAPER_TABLE3,
+    WAVELET_SEED,
+    Case,
+    TunedGains,
+    gains_for,
+    paper_case,
+    paper_cases,
+    stack,
+)
+from ..io._report import markdown_table
+from ..io._store import write_csv, write_text
+from ..physics._arm import paper_arm
+from ..sim._closed_loop import SimConfig, simulate_batch
+from ..sim._metrics import Records
+from ..sim._path import make_reference
+from ..sim._progress import Progress
+from ..variants._validate import positive_int
+
+COLUMNS = ("E_x", "E_y", "E_z", "E_t", "E_f")
+FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
+LITERAL = "2-literal"  # the run of case 2 with Eq. (36) as printed
+RUN_NAMES = {**CASE_NAMES, LITERAL: "global PID-SMC + AWNN, Eq. (36) as printed"}
+DEFAULT_SEEDS = 5
+# What `reproduce` writes: cleared before a run, so a folder never mixes two runs.
+OUTPUTS = ("table3.csv", "table3.md", "findings.md", "records.npz", "case*_*.png", "cases234_*.png")
+
+
+class CaseRuns(NamedTuple):
+    """The runs of `run_cases`, keyed by run label (a paper case, or `LITERAL`).
+
+    Attributes:
+        records: label -> `Records` of the documented seed (NumPy).
+        metrics: label -> `Metrics` of the documented seed.
+        seed_metrics: label -> `Metrics` with a leading axis over the seeds
+            (the documented seed first).
+        seeds: the wavelet seeds, documented one first.
+        tuned: label -> whether it ran with tuned gains.
+    """
+
+    records: dict
+    metrics: dict
+    seed_metrics: dict
+    seeds: tuple[int, ...]
+    tuned: dict
+
+
+def run_labels(cases: list[int], literal: bool = True) -> list:
+    """The runs of `cases`: each case, and `LITERAL` after case 2 when `literal`."""
+    out = []
+    for c in cases:
+        out.append(c)
+        if c == 2 and literal:
+            out.append(LITERAL)
+    return out
+
+
+def _case(label, tuned: TunedGains | None, seed: int, dtype) -> Case:
+    if label == LITERAL:
+        return paper_case(2, dtype=dtype, wavelet_seed=seed, pid_surface="literal",
+                          **gains_for(2, tuned))  # fmt: skip
+    return paper_cases([label], tuned, dtype=dtype, wavelet_seed=seed)[0]
+
+
+def run_cases(
+    cases: list[int],
+    config: SimConfig,
+    *,
+    tuned: TunedGains | None = None,
+    seeds: int = DEFAULT_SEEDS,
+    literal: bool = True,
+    show_progress: bool = True,
+    dtype=None,
+) -> CaseRuns:
+    """Runs the cases under `seeds` draws of â(0) as one vmapped batch.
+
+    Args:
+        cases: paper cases.
+        config: the runs' settings (records on).
+        tuned: gains tuned for one controller (see `paper_cases`).
+        seeds: how many â(0) seeds, from the documented `WAVELET_SEED` up.
+        literal: also run case 2 with Eq. (36) as printed.
+        show_progress: a progress line on stderr.
+        dtype: float dtype.
+
+    Returns:
+        `CaseRuns`.
+    """
+    positive_int("seeds", seeds)
+    labels = run_labels(cases, literal)
+    check_records(config, len(labels) * seeds)  # before the reference is computed
+    arm = paper_arm(dtype=dtype)
+    reference = make_reference(arm, config)
+    seed_list = tuple(WAVELET_SEED + k for k in range(seeds))
+    batch = stack([_case(label, tuned, s, dtype) for label in labels for s in seed_list])
+    progress = (
+        Progress(config.horizon, f"cases {','.join(map(str, cases))} x {seeds} seeds", "s")
+        if show_progress
+        else None
+    )
+    try:
+        out = simulate_batch(
+            arm, batch, reference, config, progress=progress.update if progress else None
+        )
+    finally:
+        if progress:
+            progress.close()
+    n = len(seed_list)
+    pick = lambda tree, rows: jax.tree.map(lambda x: np.asarray(x[rows]), tree)
+    return CaseRuns(
+        records={lab: pick(out.records, i * n) for i, lab in enumerate(labels)},
+        metrics={lab: pick(out.metrics, i * n) for i, lab in enumerate(labels)},
+        seed_metrics={
+            lab: pick(out.metrics, slice(i * n, (i + 1) * n)) for i, lab in enumerate(labels)
+        },  # fmt: skip
+        seeds=seed_list,
+        tuned={lab: bool(gains_for(2 if lab == LITERAL else lab, tuned)) for lab in labels},
+    )
+
+
+def divergence_time(records: Records, bound: float) -> float | None:
+    """The first record time (s) with a NaN/inf or a position error above `bound`."""
+    error = np.linalg.norm(np.asarray(records.position) - np.asarray(records.desired), axis=1)
+    bad = ~(error <= bound) | ~np.all(np.isfinite(np.asarray(records.tau)), axis=1)
+    return float(np.asarray(records.time)[np.argmax(bad)]) if bad.any() else None
+
+
+def table_rows(runs: CaseRuns, config: SimConfig) -> list[dict]:
+    """One row per run: the documented seed's E_x .. E_f, the range over the seeds,
+    whether (and when) it diverged, and how many seeds diverged."""
+    rows = []
+    for label, m in runs.metrics.items():
+        spread = runs.seed_metrics[label]
+        ok = ~np.asarray(spread.diverged, bool)
+        row = dict(case=label, diverged=bool(m.diverged), seeds=len(runs.seeds),
+                   seeds_diverged=int((~ok).sum()), tuned=runs.tuned[label],
+                   diverged_at=divergence_time(runs.records[label], config.divergence_bound)
+                   if bool(m.diverged) else None)  # fmt: skip
+        for column, field in zip(COLUMNS, FIELDS, strict=True):
+            row[column] = float(getattr(m, field))
+            values = np.asarray(getattr(spread, field), float)[ok]
+            row[f"{column}_min"] = float(values.min()) if len(values) else float("nan")
+            row[f"{column}_max"] = float(values.max()) if len(values) else float("nan")
+        rows.append(row)
+    return rows
+
+
+def _label(case) -> str:
+    return "2 (literal Eq. 36)" if case == LITERAL else str(case)
+
+
+def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=None):
+    """table3.csv and table3.md: E_x .. E_f per run (the documented seed) with the range
+    over the seeds, and the paper's values and our ratio to them."""
+    spread = [f"{c}_{end}" for c in COLUMNS for end in ("min", "max")]
+    csv_path = write_csv(
+        os.path.join(out_dir, "table3.csv"),
+        ("case", *COLUMNS, "diverged", "seeds", "seeds_diverged", *spread, "tuned_gains"),
+        ([r["case"], *(f"{r[c]:.6g}" for c in COLUMNS), r["diverged"], r["seeds"],
+          r["seeds_diverged"], *(f"{r[c]:.6g}" for c in spread), r["tuned"]] for r in rows),
+    )  # fmt: skip
+    table = []
+    for r in rows:
+        paper = PAPER_TABLE3.get(2 if r["case"] == LITERAL else r["case"])
+        flag = f" (diverged at {r['diverged_at']:g} s)" if r["diverged"] else ""
+        cells = [_label(r["case"]) + (" *" if r["tuned"] else "") + flag]
+        for i, c in enumerate(COLUMNS):
+            ours = f"{r[c]:.4g}"
+            if r["seeds"] > 1:
+                ours += f" ({r[c + '_min']:.4g}–{r[c + '_max']:.4g})"
+            if paper is None:
+                cells += [ours, "-", "-"]
+            else:
+                cells += [ours, f"{paper[i]:.4g}", f"{r[c] / paper[i]:.2f}"]
+        table.append(cells)
+    seeds = rows[0]["seeds"] if rows else 1
+    lines = [
+        f"Table 3, jaxarm ({config.horizon:g} s simulated of a path over "
+        f"{config.path_duration or config.horizon:g} s, RK4 step {config.step} s, sampled every "
+        f"{config.record_interval} s) beside the paper; ratio = ours / paper.",
+        "",
+        f"Ours: the documented â(0) seed ({WAVELET_SEED}), in brackets the range over "
+        f"{seeds} seed(s) that did not diverge.",
+        "",
+        *markdown_table(
+            ("case", *(h for c in COLUMNS for h in (f"{c} ours", f"{c} paper", "ratio"))),
+            table,
+        ),
+        "",
+        "Units: E_x, E_y, E_z, E_t in m; E_f in N. Case 1 is not in the paper's Table 3. "
+        "Case 2 (literal Eq. 36): the C₂ term as printed, C₂θ_e, not C₂∫θ̇_e (README).",
+    ]
+    if any(r["tuned"] for r in rows):
+        lines.append(f"* tuned gains from {gains_path or 'a gains file'}; the others: Table 2.")
+    md_path = write_text(os.path.join(out_dir, "table3.md"), "\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def _claim(text: str, holds: np.ndarray, detail: str) -> str:
+    k, n = int(np.sum(holds)), len(holds)
+    verdict = "holds" if k == n else "does not hold" if k == 0 else "holds for some seeds"
+    return f"{text}: {verdict} ({k} of {n} seeds; documented seed: {detail})"
+
+
+def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
+    """The paper's qualitative claims, decided on every seed; a claim that needs a case
+    that diverged is not evaluated."""
+    by = {r["case"]: r for r in rows}
+    spread = {lab: {f: np.asarray(getattr(m, f), float) for f in FIELDS}
+              for lab, m in runs.seed_metrics.items()}  # fmt: skip
+    out = []
+
+    def blocked(labels) -> str | None:
+        for lab in labels:
+            if by[lab]["diverged"]:
+                when = by[lab]["diverged_at"]
+                return f"not evaluated: case {_label(lab)} diverged at t = {when:g} s"
+        return None
+
+    for two in (2, LITERAL):
+        if all(c in by for c in (two, 3, 4)):
+            text = f"E_t case {_label(two)} > case 3 > case 4"
+            reason = blocked((two, 3, 4))
+            if reason:
+                out.append(f"{text}: {reason}")
+                continue
+            e = [spread[c]["e_t"] for c in (two, 3, 4)]
+            detail = " / ".join(f"{by[c]['E_t']:.4g}" for c in (two, 3, 4)) + " m"
+            out.append(_claim(text, (e[0] > e[1]) & (e[1] > e[2]), detail))
+    if 4 in by and 5 in by:
+        reason = blocked((4, 5))
+        if reason:
+            out.append(f"case 5 against case 4: {reason}")
+        else:
+            rel = np.abs(spread[5]["e_t"] - spread[4]["e_t"]) / spread[4]["e_t"]
+            out.append(_claim("case 5 within 10 % of case 4 in E_t", rel < 0.1,
+                              f"{100 * rel[0]:.1f} %"))  # fmt: skip
+            out.append(_claim("E_f case 5 > case 4", spread[5]["e_f"] > spread[4]["e_f"],
+                              f"{by[5]['E_f']:.4g} vs {by[4]['E_f']:.4g} N"))  # fmt: skip
+    if 2 in by and LITERAL in by and not blocked((2, LITERAL)):
+        out.append(
+            f"case 2 as read here (C₂∫θ̇_e) and as printed (C₂θ_e): E_t {by[2]['E_t']:.4g} vs "
+            f"{by[LITERAL]['E_t']:.4g} m, E_f {by[2]['E_f']:.4g} vs {by[LITERAL]['E_f']:.4g} N"
+        )
+    for c in (c for c in (2, LITERAL, 3, 4, 5) if c in by):
+        reason = blocked((c,))
+        if reason:
+            out.append(f"case {_label(c)}: {reason}")
+        else:
+            f_ext = np.asarray(runs.records[c].f_ext)
+            f_rms = float(np.sqrt(np.mean(np.sum(f_ext**2, axis=1))))
+            out.append(f"case {_label(c)}: E_f = {by[c]['E_f']:.4g} N against RMS ‖F_ext‖ = "
+                       f"{f_rms:.4g} N")  # fmt: skip
+    return out
+
+
+def clear_outputs(out_dir: str) -> None:
+    """Removes what an earlier `reproduce` wrote into `out_dir` (and only that)."""
+    for pattern in OUTPUTS:
+        for path in glob.glob(os.path.join(out_dir, pattern)):
+            os.remove(path)
+
+
+def reproduce(
+    cases: list[int],
+    out_dir: str,
+    config: SimConfig,
+    *,
+    tuned: TunedGains | None = None,
+    gains_path: str | None = None,
+    seeds: int = DEFAULT_SEEDS,
+    literal: bool = True,
+    figures: bool = True,
+) -> dict:
+    """Runs the cases, writes table3.csv, table3.md, findings.md, records.npz and the figures.
+
+    The folder is checked before the run (`check_output_folder`), and what an earlier
+    run wrote there is removed, so that what is there afterwards belongs to this run.
+
+    Returns:
+        dict with rows, findings, the written paths, the seconds of simulation, and
+        `diverged`: the labels of the runs that diverged.
+    """
+    from ..io._plots import case_figures
+    from ..io._store import check_output_folder
+
+    positive_int("seeds", seeds)
+    check_reference(config)  # what will not fit is refused before the folder is touched
+    check_records(config, len(run_labels(cases, literal)) * seeds)
+    check_output_folder(out_dir)
+    clear_outputs(out_dir)
+    start = time.perf_counter()
+    runs = run_cases(cases, config, tuned=tuned, seeds=seeds, literal=literal)
+    elapsed = time.perf_counter() - start
+    rows = table_rows(runs, config)
+    csv_path, md_path = write_tables(rows, out_dir, config, gains_path)
+    notes = findings(rows, runs)
+    write_text(os.path.join(out_dir, "findings.md"), "\n".join(f"- {n}" for n in notes) + "\n")
+    npz = os.path.join(out_dir, "records.npz")
+    arrays = {
+        f"case{c}_{k}": v for c, rec in runs.records.items() for k, v in rec._asdict().items()
+    }
+    np.savez_compressed(
+        npz,
+        **arrays,
+    )
+    paths = case_figures(runs.records, RUN_NAMES, out_dir) if figures else []
+    diverged = [r["case"] for r in rows if r["diverged"]]
+    return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths],
+                seconds=elapsed, diverged=diverged)  # fmt: skip

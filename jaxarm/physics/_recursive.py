@@ -1,0 +1,391 @@
+"""The plant by recursive spatial algebra, with the water folded into the links.
+
+One kinematic sweep from the base to the tool gives every link's twist, in that
+link's own frame, and its placement in the base frame; every link's wrench, moved to
+the base origin, is then summed into the joints that carry it (Newton-Euler), and the
+composite inertias, each link's inertia moved to the base origin and summed from the
+tool inward, give the inertia matrices (composite rigid bodies).
+Nothing here is differentiated inside: the terms are first-order
+functions of (q, q̇), so a gradient through a rollout is first order too.
+
+The water, strip by strip, becomes per-link quantities in the link's frame:
+- added mass: the fluid's kinetic energy ½ ρ C_M A |v_n|² per unit length,
+  integrated along each cylinder in closed form, is ½ Vᵀ K V for the link twist V
+  with a constant symmetric 6x6 K (`Inertia`). Added to the rigid spatial inertia
+  it gives M + M_A from one composite pass, and its velocity terms from Kirchhoff's
+  equations f = K a + V x* K V (the "lagrangian" reading, energy-consistent); the
+  "morison" reading replaces V x* K V by Morison's force on the strip's normal
+  convective acceleration ω x v_p.
+- buoyancy: ρ g V upward at each cylinder's centre, a fixed force per link.
+- drag: ½ ρ C_D D |v_n| v_n at each Gauss point p, with v_p = v + ω x p from the
+  link twist, no Jacobians.
+
+C(q, q̇) v is the Christoffel-consistent product (Echeandia and Wensing 2021): per link
+f = I J̇ v + ½ [V x* I W + I (V x W) + W x* I V] with W = J v, so that
+Ṁ - 2C is skew and C(q, q̇) q̇ is the Newton-Euler bias.
+
+`jaxarm.oracle` keeps the earlier, slower implementation (Jacobians and autodiff of
+the assembled matrices), against which the tests check every term here.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..base._carry import zeros_like_carry
+from ..base._enums import Dynamics
+from ..base._smooth import safe_sqrt
+from ._arm import NUM_JOINTS, Arm
+from ._spatial_arm import Cylinders, SpatialArm, spatial_arm
+from ._terms import PlantTerms, forward_dynamics_of, register_plant
+from .spatial import (
+    Inertia,
+    Transform,
+    add_up,
+    cross,
+    dot,
+    force_cross,
+    matmul,
+    matvec,
+    motion_cross,
+    parts,
+    rigid_to_parent,
+    suffix_sums,
+)
+
+
+def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
+    """(6, 3, 3) RotX(α_{i-1}) RotZ(θ_i): frame i's axes in frame i-1."""
+    ct, st = jnp.cos(q), jnp.sin(q)
+    ca, sa = sp.cos_alpha, sp.sin_alpha
+    zero = jnp.zeros_like(q)
+    rows = [
+        jnp.stack([ct, -st, zero], axis=-1),
+        jnp.stack([ca * st, ca * ct, -sa], axis=-1),
+        jnp.stack([sa * st, sa * ct, ca], axis=-1),
+    ]
+    return jnp.stack(rows, axis=-2)
+
+
+def _per_cylinder(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
+    """(K, ...) rows of the per-link `x` (6, ...): each cylinder's link's row."""
+    rows = parts(x, 0)
+    return jnp.stack([rows[link] for link in links])
+
+
+def _per_link(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
+    """(6, ...) sums of the per-cylinder rows `x` (K, ...) over each link's cylinders
+    (every link has at least one, `Arm` checks)."""
+    rows = parts(x, 0)
+    sums = [None] * NUM_JOINTS
+    for row, link in zip(rows, links, strict=True):
+        sums[link] = row if sums[link] is None else sums[link] + row
+    return jnp.stack(sums)
+
+
+def _drag_wrench(cyl: Cylinders, links, w, v):
+    """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
+    link origin; w, v: (6, 3) link twists; links: each cylinder's link (static).
+
+    Along a cylinder the normal velocity is affine, v_n(ξ) = P(v + ω x start) + ξ ω x span
+    (ω x span is already normal to the axis), and the moment of the point forces is
+    start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
+    """
+    w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
+    v0 = v + cross(w, cyl.start)
+    vn0 = v0 - dot(v0, cyl.axis)[..., None] * cyl.axis
+    slope = cross(w, cyl.span)
+    xi = cyl.nodes[:, None]  # (P, 1)
+    vn = vn0[..., None, :] + xi * slope[..., None, :]  # (K, P, 3)
+    force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
+    total = add_up(force, -2)  # (K, 3)
+    first = add_up(xi * force, -2)  # Σ ξ_i f_i
+    moment = cross(cyl.start, total) + cross(cyl.span, first)
+    return _per_link(moment, links), _per_link(total, links)
+
+
+def _morison_wrench(cyl: Cylinders, links, w, v):
+    """(n, f) of Morison's μ P (ω x v_p) over a link's cylinders, about the link origin.
+
+    Along a cylinder v_p(ξ) = v0 + ξ ω x span is affine, so with b0 = ω x v0 and
+    b1 = ω x (ω x span) the force ∫ μ P (b0 + ξ b1) dξ and its moment are closed forms.
+    """
+    w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
+    v0 = v + cross(w, cyl.start)
+    b0 = cross(w, v0)
+    b1 = cross(w, cross(w, cyl.span))
+
+    def normal(x):
+        return x - dot(x, cyl.axis)[..., None] * cyl.axis
+
+    mu = cyl.added_mass[..., None]
+    force = mu * normal(b0 + b1 / 2)
+    first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
+    moment = cross(cyl.start, force) + cross(cyl.span, first)
+    return _per_link(moment, links), _per_link(force, links)
+
+
+class _Sweep(NamedTuple):
+    world_rotation: jax.Array  # (6, 3, 3) link axes in the base frame
+    world_origin: jax.Array  # (6, 3) link origins in the base frame
+    torques: jax.Array  # (6 channels, 6 joints), see _CHANNELS
+    mass: jax.Array  # (2, 6, 6): rigid, added
+
+
+_CHANNELS = ("coriolis", "coriolis_reference", "added_mass_velocity", "gravity", "buoyancy", "drag")
+_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)))
+_STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
+
+
+def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
+    """The outward recursion, a `lax.scan` over the links (compiled once, not six
+    times: unrolled, the gradient of the sweep compiled much slower), then, for all
+    links at once in the base frame, the inward sums of the wrenches into the joints
+    and the composite inertias."""
+    dtype = q.dtype
+    z = jnp.asarray([0.0, 0.0, 1.0], dtype)
+    rot = _joint_rotations(sp, q)
+    rates = jnp.stack([qd, v], axis=-1)  # (6, 2): channel 0 from q̇, 1 from v
+
+    # Checkpointed, saving nothing: a gradient recomputes the body instead of storing
+    # each of its many small intermediates per link (gradient about 5 % faster, its
+    # compile 10 % shorter).
+    @functools.partial(jax.checkpoint, policy=jax.checkpoint_policies.nothing_saveable)
+    def outward(carry, link):
+        # Twists V (from q̇) and W = J v (from v), and their bias accelerations J̇ q̇ and
+        # J̇ v, which follow a_k = X a_{k-1} + T_k x (z q̇_k).
+        tw, tv, bw, bv, r_prev, o_prev = carry
+        r_k, offset, rate, qd_k = link
+        tf = Transform(r_k, offset)
+        tw, tv = tf.motion_to_child(tw, tv)
+        bw, bv = tf.motion_to_child(bw, bv)
+        tw = tw + rate[:, None] * z
+        joint = qd_k * z
+        dbw, dbv = motion_cross(tw, tv, joint, jnp.zeros_like(joint))
+        bw, bv = bw + dbw, bv + dbv
+        o_k = o_prev + matvec(r_prev, offset)
+        r_world = matmul(r_prev, r_k)
+        return (tw, tv, bw, bv, r_world, o_k), (tw, tv, bw, bv, r_world, o_k)
+
+    with jax.named_scope("forward_sweep"):
+        zero = zeros_like_carry(q[0])  # batched like q: one pass of scan's fixpoint
+        zeros = jnp.zeros((2, 3), dtype) + zero
+        init = (zeros, zeros, zeros, zeros, jnp.eye(3, dtype=dtype) + zero, zeros[0])
+        _, (tw, tv, bw, bv, world_r, world_o) = jax.lax.scan(
+            outward, init, (rot, sp.offset, rates, qd)
+        )
+
+    with jax.named_scope("link_wrenches"):  # every link at once, (6, ...) arrays
+        swap = lambda x: jnp.swapaxes(x, 0, 1)  # (6, 2, 3) -> (2, 6, 3)
+        up = world_r[:, 2, :]  # world z in each link frame
+        wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
+
+    # Joint i's unit twist about the base origin, (z_i, o_i x z_i), in the base frame.
+    axes = world_r[:, :, 2]  # (6, 3)
+    axis_moments = cross(world_o, axes)
+
+    def to_base(n, f):
+        """Wrenches (..., 6 links k, 3) about origin k in link k's frame -> base axes,
+        about the base origin, where wrenches of different links add."""
+        f_base = matvec(world_r, f)
+        return matvec(world_r, n) + cross(world_o, f_base), f_base
+
+    def joint_power(n, f):
+        """S_iᵀ w for base-origin wrenches (n, f) (..., 6 joints i, 3): shape (..., i)."""
+        return dot(axes, n) + dot(axis_moments, f)
+
+    with jax.named_scope("backward_sweep"):  # τ_i = S_iᵀ Σ_{k >= i} w_k
+        torques = joint_power(*(suffix_sums(x, -2) for x in to_base(wrench_n, wrench_f)))
+
+    with jax.named_scope("composite_inertia"):
+        # Composite-rigid-body in the base frame about the base origin: each link's
+        # inertia is moved there once, all links at once, and the composite of links
+        # k..5 is then a plain suffix sum (no sequential pass, no per-link transform
+        # of a running composite). The rigid part moves as (mass, first moment,
+        # rotational block), much cheaper than a general symmetric 6x6.
+        base = Transform(world_r, world_o)
+        first, rotational = rigid_to_parent(base, sp.mass, sp.first_moment, sp.rigid.a)
+        added = base.inertia_to_parent(sp.added)
+        mass_c, first_c, rot_c = (suffix_sums(x, 0) for x in (sp.mass, first, rotational))
+        added_c = Inertia(*(suffix_sums(x, 0) for x in added))
+        # Ic_j S_j, the wrench that q̈_j = 1 needs, for the rigid and the added parts.
+        rigid_n = matvec(rot_c, axes) + cross(first_c, axis_moments)
+        rigid_f = cross(axes, first_c) + mass_c[:, None] * axis_moments
+        added_n, added_f = added_c.apply(axes, axis_moments)
+        col_n = jnp.stack([rigid_n, added_n])  # (2, 6 j, 3)
+        col_f = jnp.stack([rigid_f, added_f])
+        # M[i, j] = S_iᵀ Ic_j S_j for i <= j, every pair at once.
+        upper = joint_power(col_n[..., :, None, :], col_f[..., :, None, :])  # (2, j, i)
+        upper = jnp.swapaxes(upper, -1, -2)
+        mass = upper * jnp.asarray(_UPPER, dtype) + jnp.swapaxes(
+            upper * jnp.asarray(_STRICT_UPPER, dtype), -1, -2
+        )
+    return _Sweep(world_r, world_o, torques, mass)
+
+
+def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
+    """(n, f), each (6 channels, 6 links, 3), in the link frames; channels as `_CHANNELS`.
+
+    up: (6, 3) world z in each link's frame; tw, tv, bw, bv: (2, 6, 3) the twists and
+    bias accelerations of the channels q̇ and v.
+    """
+    w, vel, wr, vr = tw[0], tv[0], tw[1], tv[1]
+    rigid, added = sp.rigid, sp.added
+    with jax.named_scope("rigid"):
+        hn, hf = rigid.apply(w, vel)  # I V
+        an, af = rigid.apply(bw[0], bv[0])  # I J̇q̇
+        cn, cf = force_cross(w, vel, hn, hf)
+        coriolis = (an + cn, af + cf)
+        # Christoffel-consistent C v: I J̇v + ½ [V x* I W + I (V x W) + W x* I V]
+        rn, rf = rigid.apply(bw[1], bv[1])
+        iwn, iwf = rigid.apply(wr, vr)
+        x1 = force_cross(w, vel, iwn, iwf)
+        x2 = rigid.apply(*motion_cross(w, vel, wr, vr))
+        x3 = force_cross(wr, vr, hn, hf)
+        reference = tuple(
+            r + 0.5 * (a + b + c) for r, a, b, c in zip((rn, rf), x1, x2, x3, strict=True)
+        )
+    with jax.named_scope("water"):
+        an, af = added.apply(bw[0], bv[0])
+        if sp.added_mass_model == "morison":
+            vn, vf = _morison_wrench(sp.cylinders, sp.cylinder_link, w, vel)
+        else:
+            vn, vf = force_cross(w, vel, *added.apply(w, vel))
+        added_velocity = (an + vn, af + vf)
+        buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
+        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
+    g = sp.gravity
+    gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
+    channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
+    return jnp.stack([c[0] for c in channels]), jnp.stack([c[1] for c in channels])
+
+
+def spatial_plant_terms(
+    sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None
+) -> PlantTerms:
+    """`PlantTerms` at (q, q̇) from a precomputed `SpatialArm` (the closed loop's path)."""
+    with jax.named_scope("plant_terms"):
+        v = jnp.zeros_like(qd) if v is None else v
+        sweep = _sweep(sp, q, qd, v)
+        tip = sweep.world_origin[-1]
+        axes = sweep.world_rotation[:, :, 2]  # (6, 3) joint axes in the base frame
+        jacobian = cross(axes, tip - sweep.world_origin).T  # column j: z_j x (p - o_j)
+        t = sweep.torques
+        return PlantTerms(
+            mass=sweep.mass[0],
+            added_mass=sweep.mass[1],
+            coriolis=t[0],
+            coriolis_reference=t[1],
+            added_mass_velocity=t[2],
+            gravity=t[3],
+            buoyancy=t[4],
+            drag=t[5],
+            position=tip,
+            jacobian=jacobian,
+        )
+
+
+def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
+    """All terms of Eq. (1) at (q, q̇) by one recursive sweep (see the module docstring).
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles and velocities.
+        v: optional (6,) vector for `coriolis_reference` = C(q, q̇) v (the
+            controller's C θ̇_r).
+
+    Returns:
+        `PlantTerms`.
+    """
+    return spatial_plant_terms(spatial_arm(arm), q, qd, v)
+
+
+def _recursive_plant(arm: Arm):
+    """(q, q̇, v) -> `PlantTerms`, with the arm's state-independent part computed once."""
+    spatial = spatial_arm(arm)
+    return lambda q, qd, v: spatial_plant_terms(spatial, q, qd, v)
+
+
+register_plant(Dynamics.RECURSIVE, _recursive_plant)
+
+
+def mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) rigid-body mass matrix M(q) of the dry arm (composite rigid bodies)."""
+    zeros = jnp.zeros_like(q)
+    return plant_terms(arm, q, zeros).mass
+
+
+def added_mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6, 6) added-mass inertia M_A(q) = Σ ∫ ρ C_M A J(ξ)ᵀ (I - eeᵀ) J(ξ) dℓ."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).added_mass
+
+
+def gravity(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) gravity torque G(q) = dV/dq of the dry arm (buoyancy not included)."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).gravity
+
+
+def coriolis_product(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array) -> jax.Array:
+    """(6,) C(q, q̇) v of the dry rigid body (Christoffel-consistent), without forming C."""
+    return plant_terms(arm, q, qd, v).coriolis_reference
+
+
+def coriolis_matrix(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6, 6) Coriolis and centrifugal matrix C(q, q̇) with Ṁ - 2C skew-symmetric."""
+    eye = jnp.eye(NUM_JOINTS, dtype=q.dtype)
+    return jax.vmap(lambda e: coriolis_product(arm, q, qd, e))(eye).T
+
+
+def buoyancy_torque(arm: Arm, q: jax.Array) -> jax.Array:
+    """(6,) buoyancy torque: ρ g A per unit length upward along every cylinder."""
+    return plant_terms(arm, q, jnp.zeros_like(q)).buoyancy
+
+
+def drag_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6,) drag torque: ½ ρ C_D D |v_n| v_n per unit length on the normal velocity."""
+    return plant_terms(arm, q, qd).drag
+
+
+def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
+    """(6,) the added-mass torque at q̈ = 0, by `arm.added_mass_model`:
+
+    "lagrangian" (default): Kirchhoff's V x* K V per link, C_A(q, q̇) q̇ of the fluid's
+    kinetic energy ½ q̇ᵀ M_A q̇; it keeps d/dt(M + M_A) - 2(C + C_A) skew and
+    injects no energy. "morison": Morison's force on the normal acceleration.
+    """
+    return plant_terms(arm, q, qd).added_mass_velocity
+
+
+def hydrodynamic_torque(arm: Arm, q: jax.Array, qd: jax.Array, qdd: jax.Array) -> jax.Array:
+    """(6,) τ_h of Eq. (1): buoyancy + drag + added mass, on the left-hand side.
+
+    Args:
+        arm: the arm.
+        q, qd, qdd: (6,) joint angles, velocities, accelerations.
+
+    Returns:
+        (6,) torque; τ_h(q, q̇, q̈) - τ_h(q, q̇, 0) = M_A(q) q̈.
+    """
+    return plant_terms(arm, q, qd).hydrodynamic(qdd)
+
+
+forward_dynamics = forward_dynamics_of(
+    plant_terms,
+    """(6,) joint accelerations q̈ of Eq. (1), water included.
+
+    Args:
+        arm: the arm.
+        q, qd: (6,) joint angles (rad) and velocities (rad/s).
+        tau: (6,) joint torques, N m.
+        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        f_ext: (3,) external force at the end effector, base frame, N; default zero.
+
+    Returns:
+        (6,) q̈.
+    """,
+)

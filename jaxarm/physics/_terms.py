@@ -1,0 +1,120 @@
+"""The terms of Eq. (1) at one state, and the acceleration they give.
+
+This is the contract both plants fill: the recursive plant the simulator uses
+(`jaxarm.physics`) and the autodiff oracle (`jaxarm.oracle`) each return a
+`PlantTerms`, and the closed loop, the controller's nominal model and the tests read
+only this.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+
+from ..base._enums import Dynamics
+from ._linalg import cholesky_solve
+from .spatial import add_up
+
+
+class PlantTerms(NamedTuple):
+    """Every term of Eq. (1) at one state (q, q̇), computed once and shared by the
+    plant and the controller's nominal model.
+
+    Attributes:
+        mass: (6, 6) rigid-body M(q).
+        added_mass: (6, 6) added-mass M_A(q).
+        coriolis: (6,) C(q, q̇) q̇ of the rigid body.
+        coriolis_reference: (6,) C(q, q̇) v for the extra vector v (zeros if none).
+        added_mass_velocity: (6,) the added-mass torque at q̈ = 0.
+        gravity: (6,) G(q).
+        buoyancy: (6,) buoyancy torque.
+        drag: (6,) drag torque.
+        position: (3,) end-effector position.
+        jacobian: (3, 6) end-effector position Jacobian.
+    """
+
+    mass: jax.Array
+    added_mass: jax.Array
+    coriolis: jax.Array
+    coriolis_reference: jax.Array
+    added_mass_velocity: jax.Array
+    gravity: jax.Array
+    buoyancy: jax.Array
+    drag: jax.Array
+    position: jax.Array
+    jacobian: jax.Array
+
+    def hydrodynamic(self, qdd: jax.Array) -> jax.Array:
+        """(6,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
+        return self.buoyancy + self.drag + matvec(self.added_mass, qdd) + self.added_mass_velocity
+
+    def joint_torque(self, force: jax.Array) -> jax.Array:
+        """(6,) Jᵀ `force`: the joint torques of a (3,) force at the end effector."""
+        j = self.jacobian
+        return j[0] * force[0] + j[1] * force[1] + j[2] * force[2]
+
+
+def matvec(matrix: jax.Array, x: jax.Array) -> jax.Array:
+    """matrix @ x as multiplies and adds, which fuse under vmap (a batched dot does not,
+    and XLA:CPU hands a reduction to a slower YNNPACK kernel; see `add_up`)."""
+    return add_up(matrix * x[..., None, :], -1)
+
+
+def acceleration(
+    terms: PlantTerms,
+    tau: jax.Array,
+    tau_d: jax.Array | None = None,
+    f_ext: jax.Array | None = None,
+) -> jax.Array:
+    """q̈ from Eq. (1) given its terms: (M + M_A) q̈ = τ + Jᵀ F - τ_d - C q̇ - G - τ_h(q̈=0).
+
+    Args:
+        terms: `PlantTerms` at (q, q̇).
+        tau: (6,) joint torques, N m.
+        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        f_ext: (3,) external force at the end effector, base frame, N; default zero.
+
+    Returns:
+        (6,) q̈.
+    """
+    with jax.named_scope("solve_acceleration"):
+        rhs = tau - terms.coriolis - terms.gravity - terms.buoyancy - terms.drag
+        rhs = rhs - terms.added_mass_velocity
+        if tau_d is not None:
+            rhs = rhs - tau_d
+        if f_ext is not None:
+            rhs = rhs + terms.joint_torque(f_ext)
+        return cholesky_solve(terms.mass + terms.added_mass, rhs)
+
+
+def forward_dynamics_of(plant_terms: Callable, doc: str) -> Callable:
+    """forward_dynamics(arm, q, qd, tau, tau_d=None, f_ext=None) -> (6,) q̈ of Eq. (1)
+    from a plant's `plant_terms(arm, q, qd)`: the one contract both plants share."""
+
+    def forward_dynamics(arm, q, qd, tau, tau_d=None, f_ext=None) -> jax.Array:
+        return acceleration(plant_terms(arm, q, qd), tau, tau_d, f_ext)
+
+    forward_dynamics.__doc__ = doc
+    return forward_dynamics
+
+
+# How each `Dynamics` turns an arm into its terms function (q, q̇, v) -> PlantTerms. The
+# recursive plant registers itself beside its code; the oracle registers itself when
+# `jaxarm.oracle` is imported (always, by `import jaxarm`), so the simulator selects
+# it by name without importing it.
+_PLANTS: dict[Dynamics, Callable] = {}
+
+
+def register_plant(dynamics: Dynamics, make: Callable) -> None:
+    """Makes `make(arm) -> ((q, q̇, v) -> PlantTerms)` the plant of `dynamics`."""
+    _PLANTS[Dynamics(dynamics)] = make
+
+
+def plant_for(dynamics: Dynamics) -> Callable:
+    """The registered `make(arm)` of `dynamics`."""
+    try:
+        return _PLANTS[Dynamics(dynamics)]
+    except KeyError:
+        raise ValueError(f"no plant is registered for dynamics {dynamics!r}") from None

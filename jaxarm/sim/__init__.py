@@ -1,0 +1,62 @@
+"""The closed loop: its static settings, the path and reference, RK4, `simulate`, metrics
+and progress."""
+
+from ._closed_loop import PROGRESS_EVERY as PROGRESS_EVERY
+from ._closed_loop import Rollout as Rollout
+from ._closed_loop import initial_state as initial_state
+from ._closed_loop import loop_dynamics as loop_dynamics
+from ._closed_loop import simulate as simulate
+from ._closed_loop import simulate_batch as simulate_batch
+from ._closed_loop import simulate_jit as simulate_jit
+from ._closed_loop import vmap_simulate as vmap_simulate
+from ._config import SimConfig as SimConfig
+from ._integrate import rk4_step as rk4_step
+from ._metrics import METRIC_COLUMNS as METRIC_COLUMNS
+from ._metrics import Metrics as Metrics
+from ._metrics import Records as Records
+from ._path import PAPER_INITIAL_GUESS_DEG as PAPER_INITIAL_GUESS_DEG
+from ._path import PAPER_INITIAL_POSITION as PAPER_INITIAL_POSITION
+from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
+from ._path import Desired as Desired
+from ._path import Path as Path
+from ._path import Reference as Reference
+from ._path import desired_motion as desired_motion
+from ._path import ik_tolerance as ik_tolerance
+from ._path import initial_configuration as initial_configuration
+from ._path import make_path as make_path
+from ._path import make_reference as make_reference
+from ._path import paper_path as paper_path
+from ._progress import Progress as Progress
+from ._progress import ProgressChannel as ProgressChannel
+from ._progress import progress_channel as progress_channel
+
+__all__ = [
+    "PROGRESS_EVERY",
+    "Desired",
+    "METRIC_COLUMNS",
+    "Metrics",
+    "PAPER_INITIAL_GUESS_DEG",
+    "PAPER_INITIAL_POSITION",
+    "PAPER_ORIENTATION",
+    "Path",
+    "Progress",
+    "ProgressChannel",
+    "Records",
+    "Reference",
+    "Rollout",
+    "SimConfig",
+    "desired_motion",
+    "ik_tolerance",
+    "initial_configuration",
+    "initial_state",
+    "loop_dynamics",
+    "make_path",
+    "make_reference",
+    "paper_path",
+    "progress_channel",
+    "rk4_step",
+    "simulate",
+    "simulate_batch",
+    "simulate_jit",
+    "vmap_simulate",
+]

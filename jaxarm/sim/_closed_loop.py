@@ -1,0 +1,283 @@
+"""The closed loop: plant (1) under law (13) or (24), scanned over time with RK4.
+
+Three kinds of data stay apart: `SimConfig` is static (it shapes the scan);
+`Arm`, `Case` and `Reference` are traced parameters (vmap and differentiate
+them); `LoopState` is what evolves. The controller is `jaxarm._control`, the
+metrics `jaxarm._metrics`; this module composes them with the plant.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from ..base._budget import check_records
+from ..base._carry import zeros_like_carry
+from ..base._dtypes import check_dtypes
+from ..control._cases import Case
+from ..control._laws import adaptive_rates, control_torque, surface
+from ..control._state import LoopState
+from ..control._wavelet import Wavelet
+from ..physics._arm import Arm
+from ..physics._kinematics import inverse_kinematics, pose_matrix
+from ..physics._terms import PlantTerms, acceleration, plant_for
+from . import _metrics as _metrics
+from ._config import SimConfig
+from ._integrate import rk4_step
+from ._metrics import Metrics, Records
+from ._path import Reference
+from ._progress import ProgressChannel, progress_channel, report_progress
+
+PROGRESS_EVERY = 100  # records between two progress reports
+
+
+class Signals(NamedTuple):
+    """What the loop computes at one instant besides the state derivative."""
+
+    tau: jax.Array
+    surface: jax.Array
+    f_ext: jax.Array
+    position: jax.Array
+
+
+def plant_model(arm: Arm, config: SimConfig) -> Callable[..., PlantTerms]:
+    """(q, q̇, v) -> `PlantTerms` of `arm` by `config.dynamics`; the arm's
+    state-independent part is computed here, once, not at every evaluation."""
+    return plant_for(config.dynamics)(arm)
+
+
+def _plant_and_model(arm: Arm, model_arm: Arm | None, config: SimConfig):
+    """The plant's terms function, and the controller's (None: the plant's own terms)."""
+    model = None if model_arm is None else plant_model(model_arm, config)
+    return plant_model(arm, config), model
+
+
+def loop_dynamics(
+    arm: Arm, case: Case, config: SimConfig, fs0, inputs, state: LoopState, model_arm=None
+):
+    """(d state/dt, Signals) of the closed loop at one instant.
+
+    Args:
+        arm: the plant.
+        case: controller, nominal model and disturbances.
+        config: static settings.
+        fs0: (6,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
+        inputs: (t, (θ_d, θ̇_d, θ̈_d)).
+        state: `LoopState`.
+        model_arm: the arm the controller's model is built on (default: the plant).
+    """
+    plant, model = _plant_and_model(arm, model_arm, config)
+    return _loop_dynamics(plant, model, case, config, fs0, inputs, state)
+
+
+def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, state: LoopState):
+    t, desired = inputs
+    smoothing = config.active_smoothing
+    with jax.named_scope("surface"):
+        sf = surface(case, smoothing, state, t, desired, fs0)
+    terms = plant(state.q, state.qd, sf.qd_r)
+    model_terms = terms if model is None else model(state.q, state.qd, sf.qd_r)
+    with jax.named_scope("control_law"):
+        tau = control_torque(case, smoothing, model_terms, state, sf)
+    tau_d, f_ext = case.disturbance.at(t)
+    qdd = acceleration(terms, tau, tau_d, f_ext)
+    with jax.named_scope("adaptive_laws"):
+        rates = adaptive_rates(case, smoothing, model_terms, state, sf.s)
+    derivative = LoopState(
+        state.qd, qdd, sf.d_error, sf.d_rate, sf.d_surface, rates.net, rates.delta, rates.force
+    )
+    return derivative, Signals(tau, sf.s, f_ext, terms.position)
+
+
+class Rollout(NamedTuple):
+    """Result of `simulate`: records (None when config.record is False) and metrics."""
+
+    records: Records | None
+    metrics: Metrics
+
+
+def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
+    """At rest at the initial point (plus the case's offset), estimates at their t = 0 values.
+
+    The surface integrals start at 0, except ∫sig(θ̇_e)^α₂ at θ_e(0) when
+    `case.literal_pid` (Eq. (36) as printed)."""
+    dtype = arm.dtype
+    start = inverse_kinematics(
+        arm,
+        pose_matrix(reference.rotation, reference.initial_position + case.initial_offset),
+        reference.initial_guess,
+        iterations=40,
+    )
+    zeros = zeros_like_carry(start.q)  # batched like q (see _carry)
+    m = case.dilation0.shape[1]
+    net = Wavelet(
+        weight=jnp.full((m, 6), case.weight0, dtype),
+        dilation=case.dilation0,
+        translation=jnp.full((6, m), case.translation0, dtype),
+    )
+    int_rate = zeros + case.literal_pid * (start.q - reference.q[0])  # + 0: never -0.0
+    return LoopState(start.q, zeros, zeros, int_rate, zeros, net, zeros[0], zeros[:3])
+
+
+def simulate(
+    arm: Arm,
+    case: Case,
+    reference: Reference,
+    config: SimConfig,
+    model_arm: Arm | None = None,
+    progress: ProgressChannel | None = None,
+) -> Rollout:
+    """One closed-loop run over `config.horizon`.
+
+    Nested scans: an outer scan over the records (its body checkpointed, so a
+    gradient stores only one state per record), an inner scan of RK4 steps.
+    Pure and traceable: jit it, vmap it over cases, arms or references, and
+    differentiate it. `jaxarm.simulate_jit` is it jitted, `jaxarm.simulate_batch`
+    jitted and vmapped.
+
+    Args:
+        arm: the plant.
+        case: the scenario.
+        reference: from `make_reference` with the same `config`.
+        config: static settings.
+        model_arm: the controller's arm, if it differs from the plant's.
+        progress: from `jaxarm.progress_channel`: the simulated time is reported to
+            it every `PROGRESS_EVERY` records (None: no reports).
+
+    Returns:
+        `Rollout`.
+    """
+    check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
+    dtype = arm.dtype
+    h = jnp.asarray(config.step, dtype)
+    smoothing = config.active_smoothing
+    onset = case.disturbance.onset
+    state0 = initial_state(arm, case, reference)
+    error0 = state0.q - reference.q[0]
+    fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
+    plant, model = _plant_and_model(arm, model_arm, config)
+    rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
+
+    r, sub = config.num_records, config.substeps
+    last = 2 * sub * r  # grid index of the last record, t = horizon
+
+    def grid(x, offset):
+        """Samples at t_j + offset·h/2 for every step j, shaped (r + 1, sub): the last
+        row repeats the sample at the horizon, for the last record's row (below)."""
+        picked = x[offset : offset + 2 * r * sub : 2].reshape((r, sub) + x.shape[1:])
+        return jnp.concatenate([picked, jnp.broadcast_to(x[last], (1, sub) + x.shape[1:])])
+
+    # RK4 inputs per step, (start, middle, end), each (t, (θ_d, θ̇_d, θ̈_d)), and the step
+    # length. The last record starts no step, but it takes a row of its own, of
+    # zero-length steps, so that its signals come from the same scan body as every
+    # other record's: one copy of the loop dynamics in the compiled graph, not two
+    # (the forward and gradient compile in about half the time; the row costs
+    # `sub` evaluations of a wasted step, 1/r of the run).
+    stages = tuple(
+        (
+            grid(reference.time, o),
+            (grid(reference.q, o), grid(reference.qd, o), grid(reference.qdd, o)),
+        )
+        for o in (0, 1, 2)
+    )
+    steps = jnp.concatenate([jnp.full((r,), h), jnp.zeros((1,), dtype)])
+
+    def sample(acc, state, sig_k, k):
+        """Metrics and the record at grid index k (a record instant), whose signals
+        `sig_k` are those of the first RK4 stage from it (no extra evaluation)."""
+        t = reference.time[k]
+        error = sig_k.position - reference.position[k]
+        acc = _metrics.accumulate(
+            acc, smoothing, config.settle_tolerance, onset, t, error,
+            sig_k.f_ext - state.force, sig_k.tau,
+        )  # fmt: skip
+        record = Records(
+            t, sig_k.position, reference.position[k], sig_k.f_ext, state.force, sig_k.tau,
+            sig_k.surface, state.delta,
+        )  # fmt: skip
+        return acc, record
+
+    @jax.checkpoint
+    def outer(carry, row):
+        """Record k's instant and the steps to the next: the record comes first,
+        from the signals of the first step's first stage."""
+        state, acc, k = carry
+        u, step = row
+        next_state, signals = jax.lax.scan(
+            lambda x, u_j: rk4_step(rhs, x, step, u_j, has_aux=True), state, u
+        )
+        acc, record = sample(acc, state, jax.tree.map(lambda a: a[0], signals), k)
+        k = k + 2 * sub
+        if progress is not None:
+            jax.lax.cond(
+                ((k // (2 * sub)) % PROGRESS_EVERY == 0) & (k <= last),
+                lambda: report_progress(progress, reference.time[jnp.minimum(k, last)]),
+                lambda: None,
+            )
+        return (next_state, acc, k), record if config.record else None
+
+    with jax.named_scope("closed_loop_scan"):
+        (_, acc, _), records = jax.lax.scan(
+            outer, (state0, _metrics.start(zeros_like_carry(state0.q[0])), 0), (stages, steps)
+        )
+    return Rollout(records, _metrics.finish(acc, config.divergence_bound, onset, r + 1))
+
+
+simulate_jit = jax.jit(simulate, static_argnames="config")
+simulate_jit.__doc__ = "`simulate`, jitted (config static): one run, compiled once per config."
+
+
+def vmap_simulate(batch_arm: bool) -> Callable[..., Rollout]:
+    """`simulate` vmapped over the cases, and over the plants when `batch_arm`.
+
+    The reference, config, controller's arm and progress channel are shared by the
+    batch. Call it as `vmap_simulate(b)(arm, cases, reference, config, model_arm,
+    progress)`; the one place the batch axes are written.
+    """
+    return jax.vmap(simulate, in_axes=(0 if batch_arm else None, 0, None, None, None, None))
+
+
+@functools.partial(jax.jit, static_argnames=("config", "batch_arm"))
+def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, progress):
+    return vmap_simulate(batch_arm)(arm, cases, reference, config, model_arm, progress)
+
+
+def simulate_batch(
+    arm: Arm,
+    cases: Case,
+    reference: Reference,
+    config: SimConfig,
+    model_arm: Arm | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Rollout:
+    """`simulate` for a batch of cases (and optionally of plants): jit(vmap(simulate)).
+
+    Args:
+        arm: one plant, or a batch of plants with the same leading axis as `cases`.
+        cases: a batch of cases (see `jaxarm.stack`), leading axis B.
+        reference: shared by the batch.
+        config: static settings.
+        model_arm: one arm for the controller's model, shared by the batch
+            (default: each variant's plant).
+        progress: called with the simulated time (s) every `PROGRESS_EVERY`
+            records, e.g. `jaxarm.Progress(config.horizon).update`; changing it
+            does not recompile.
+
+    Returns:
+        `Rollout` with a leading batch axis on every array.
+    """
+    check_dtypes(arm=arm, cases=cases, reference=reference, model_arm=model_arm)
+    batch = jax.tree.leaves(cases)[0].shape[0]
+    batch_arm = arm.dh.ndim == 3
+    if batch_arm and arm.dh.shape[0] != batch:
+        raise ValueError(f"{arm.dh.shape[0]} arms for {batch} cases")
+    check_records(config, batch)
+    if progress is None:
+        return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, None)
+    with progress_channel(progress) as channel:
+        out = _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, channel)
+        return jax.block_until_ready(out)  # every report arrives while the channel is open

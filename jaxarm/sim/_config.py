@@ -1,0 +1,93 @@
+"""`SimConfig`: the static settings of a closed-loop run."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..base._enums import Dynamics, TimeLaw, parse
+from ..base._smooth import Smoothing
+
+PAPER_DURATION = 1000.0  # s to traverse the path ABCDEFGHI (Section 4)
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Static settings of a closed-loop run (they shape the compiled scan).
+
+    Attributes:
+        horizon: simulated time, s (paper: 1000).
+        step: fixed RK4 step, s. The laws are continuous-time and K_r = 30 on the
+            light wrist is stiff; 0.01 s is stable and converged (see README).
+        record_interval: sampling time of the records and metrics, s (paper: 0.05).
+        time_law: "quintic" (C², at rest at both ends) or "linear".
+        path_duration: time to traverse the path, s (default 1000, the paper's), so a
+            shorter horizon runs the first part of the paper's scenario; None: the
+            horizon (the whole path, faster).
+        divergence_bound: a total position error above this (m) marks the run diverged.
+        settle_tolerance: error (m) that defines the settling time after the onset.
+        smooth: for gradient-based tuning: tanh everywhere in sat, a sigmoid edge on
+            the dead zone of (31), a smoothed sig(x)^α in the surfaces and |s| in its
+            ‖s‖₁, and a smoothed |τ| and max in the peak-torque and TV(τ) metrics, so
+            that the rollout and its loss are smooth functions of the gains.
+        smoothing: the widths of those smoothed functions (used only when `smooth`).
+        record: keep the sampled traces (False: metrics only, for large batches).
+        dynamics: "recursive" (default: spatial recursions, `jaxarm.plant_terms`) or
+            "autodiff" (the slower oracle, `jaxarm.oracle.plant_terms`); the same
+            plant, for side-by-side checks and benchmarks.
+    """
+
+    horizon: float = 1000.0
+    step: float = 0.01
+    record_interval: float = 0.05
+    time_law: TimeLaw = TimeLaw.QUINTIC
+    path_duration: float | None = PAPER_DURATION
+    divergence_bound: float = 1.0
+    settle_tolerance: float = 0.005
+    smooth: bool = False
+    smoothing: Smoothing = Smoothing()
+    record: bool = True
+    dynamics: Dynamics = Dynamics.RECURSIVE
+
+    def __post_init__(self):
+        object.__setattr__(self, "dynamics", parse(Dynamics, self.dynamics, "SimConfig.dynamics"))
+        for name in ("horizon", "step", "record_interval", "divergence_bound", "settle_tolerance"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"SimConfig.{name} must be a positive number, got {value!r}")
+        if self.path_duration is not None and not (
+            isinstance(self.path_duration, int | float) and self.path_duration > 0
+        ):
+            raise ValueError(
+                f"SimConfig.path_duration must be positive, got {self.path_duration!r}"
+            )
+        object.__setattr__(self, "time_law", parse(TimeLaw, self.time_law, "SimConfig.time_law"))
+        if not isinstance(self.smoothing, Smoothing):
+            raise ValueError(f"SimConfig.smoothing must be a Smoothing, got {self.smoothing!r}")
+        if not _divides(self.step, self.record_interval):
+            raise ValueError(
+                f"SimConfig.step={self.step} must divide record_interval={self.record_interval}"
+            )
+        if not _divides(self.record_interval, self.horizon):
+            raise ValueError(
+                f"SimConfig.record_interval={self.record_interval} must divide "
+                f"horizon={self.horizon}"
+            )
+
+    @property
+    def substeps(self) -> int:
+        return round(self.record_interval / self.step)
+
+    @property
+    def num_records(self) -> int:
+        return round(self.horizon / self.record_interval)
+
+    @property
+    def active_smoothing(self) -> Smoothing | None:
+        """The smoothing the laws and metrics use: None for the laws as printed."""
+        return self.smoothing if self.smooth else None
+
+
+def _divides(small: float, big: float) -> bool:
+    ratio = big / small
+    return round(ratio) >= 1 and abs(ratio - round(ratio)) < 1e-9 * ratio

@@ -1,0 +1,53 @@
+"""Integrators of the closed loop."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+
+from ..base._carry import zeros_like_carry
+
+# Classical RK4 as a table: stage i evaluates f at x + A[i] h k_{i-1}; x advances by h Σ B[i] k_i.
+_RK4_A = (0.0, 0.5, 0.5, 1.0)
+_RK4_B = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+
+
+def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False):
+    """One classical Runge-Kutta step of ẋ = f(u, x) for any pytree state x.
+
+    The four stages run as a `lax.scan`, so f is traced and compiled once, not four
+    times (the closed loop compiles faster; see the README).
+
+    Args:
+        f: (u, x) -> ẋ with the structure of x; with `has_aux`, (u, x) -> (ẋ, aux).
+        x: state pytree at the start of the step.
+        h: step length.
+        inputs: (u0, u_half, u1), what f needs at the start, middle and end of the
+            step: the times for a plain ODE, or precomputed references.
+        has_aux: f also returns a pytree `aux`; the step then returns it too, from
+            the first stage, i.e. at (u0, x) (the closed loop's record of the
+            instant, without a fifth evaluation of f).
+
+    Returns:
+        x after one step; with `has_aux`, (x after one step, aux at (u0, x)).
+    """
+    u0, u_half, u1 = inputs
+    stage_inputs = jax.tree.map(lambda a, b, c: jnp.stack([a, b, b, c]), u0, u_half, u1)
+    dtype = jax.tree.leaves(x)[0].dtype
+    a, b = jnp.asarray(_RK4_A, dtype), jnp.asarray(_RK4_B, dtype)
+    f_aux = f if has_aux else lambda u, x_: (f(u, x_), None)
+
+    def stage(carry, per_stage):
+        k_prev, total = carry
+        u, a_i, b_i = per_stage
+        k, aux = f_aux(u, jax.tree.map(lambda x0, k_: x0 + (a_i * h) * k_, x, k_prev))
+        return (k, jax.tree.map(lambda t, k_: t + b_i * k_, total, k)), aux
+
+    zeros = jax.tree.map(zeros_like_carry, x)
+    (_, total), auxes = jax.lax.scan(stage, (zeros, zeros), (stage_inputs, a, b))
+    x_next = jax.tree.map(lambda x0, t: x0 + h * t, x, total)
+    if not has_aux:
+        return x_next
+    return x_next, jax.tree.map(lambda a_: a_[0], auxes)

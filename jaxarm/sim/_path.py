@@ -1,0 +1,359 @@
+"""Desired paths: lines and arcs with a smooth time law, mapped to joint space by IK."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..base._budget import check_reference
+from ..base._dtypes import check_dtypes, float_dtype
+from ..base._enums import TimeLaw, choices
+from ..physics._arm import Arm
+from ..physics._kinematics import (
+    geometric_jacobian,
+    inverse_kinematics,
+    jacobian_dot_qdot,
+    pose_matrix,
+)
+
+if TYPE_CHECKING:
+    from ._config import SimConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class Path:
+    """A path of line and arc segments, traversed once from start to end.
+
+    Segment i is p(u) = origin_i + f(u) radial_i + g(u) lateral_i, u in [0, 1]:
+    a line has f = u, g = 0 (radial_i is the whole chord); an arc of signed angle
+    sweep_i has f = cos(u sweep_i), g = sin(u sweep_i) about its centre origin_i.
+
+    Attributes:
+        origin: (S, 3) line start or arc centre, m.
+        radial: (S, 3) line chord, or the arc's start radius vector, m.
+        lateral: (S, 3) zero for lines; n x radial for arcs about the unit normal n.
+        sweep: (S,) arc angle, rad (0 for lines).
+        is_arc: static, (S,) which segments are arcs.
+    """
+
+    origin: jax.Array
+    radial: jax.Array
+    lateral: jax.Array
+    sweep: jax.Array
+    is_arc: tuple[bool, ...] = dataclasses.field(metadata=dict(static=True))
+
+    def segment_lengths(self) -> jax.Array:
+        chord = jnp.linalg.norm(self.radial, axis=-1)
+        arc = jnp.asarray(self.is_arc)
+        return jnp.where(arc, chord * jnp.abs(self.sweep), chord)
+
+    def length(self) -> jax.Array:
+        return jnp.sum(self.segment_lengths())
+
+    def point(self, sigma: jax.Array) -> jax.Array:
+        """(3,) the point at arc length sigma (clipped to the path)."""
+        lengths = self.segment_lengths()
+        ends = jnp.cumsum(lengths)
+        index = jnp.clip(jnp.searchsorted(ends, sigma), 0, len(self.is_arc) - 1)
+        u = jnp.clip((sigma - (ends[index] - lengths[index])) / lengths[index], 0.0, 1.0)
+        arc = jnp.asarray(self.is_arc)[index]
+        angle = u * self.sweep[index]
+        f = jnp.where(arc, jnp.cos(angle), u)
+        g = jnp.where(arc, jnp.sin(angle), 0.0)
+        return self.origin[index] + f * self.radial[index] + g * self.lateral[index]
+
+
+jax.tree_util.register_dataclass(Path)  # static: the fields marked so
+
+
+def make_path(segments, dtype=None) -> Path:
+    """Builds a `Path` from segment descriptions, checking continuity.
+
+    Args:
+        segments: sequence of ("line", start, end) or ("arc", centre, start,
+            normal, sweep) tuples (points in m, sweep in rad).
+        dtype: float dtype.
+
+    Returns:
+        The path.
+
+    Raises:
+        ValueError: on an unknown segment kind, a zero-length segment, or a gap
+            between consecutive segments.
+    """
+    rows, arcs, ends = [], [], []
+    for k, seg in enumerate(segments):
+        kind = seg[0]
+        if kind == "line":
+            start, end = np.asarray(seg[1], float), np.asarray(seg[2], float)
+            rows.append((start, end - start, np.zeros(3), 0.0))
+            first = start
+        elif kind == "arc":
+            centre, start = np.asarray(seg[1], float), np.asarray(seg[2], float)
+            normal, sweep = np.asarray(seg[3], float), float(seg[4])
+            normal = normal / np.linalg.norm(normal)
+            radial = start - centre
+            if abs(radial @ normal) > 1e-9:
+                raise ValueError(
+                    f"path segment {k}: arc start is not in the plane normal to its axis"
+                )
+            lateral = np.cross(normal, radial)
+            rows.append((centre, radial, lateral, sweep))
+            first = start
+            end = centre + np.cos(sweep) * radial + np.sin(sweep) * lateral
+        else:
+            raise ValueError(f"path segment {k}: unknown kind {kind!r} (use 'line' or 'arc')")
+        if np.linalg.norm(rows[-1][1]) == 0 or (kind == "arc" and sweep == 0):
+            raise ValueError(f"path segment {k} has zero length")
+        if ends and np.linalg.norm(first - ends[-1]) > 1e-6:
+            raise ValueError(
+                f"path segment {k} starts {np.linalg.norm(first - ends[-1]):.3g} m "
+                f"from the end of segment {k - 1}"
+            )
+        ends.append(end)
+        arcs.append(kind == "arc")
+    dtype = float_dtype(dtype)
+    stack = lambda i: jnp.asarray(np.stack([r[i] for r in rows]), dtype)
+    return Path(stack(0), stack(1), stack(2), jnp.asarray([r[3] for r in rows], dtype), tuple(arcs))
+
+
+def paper_path(dtype=None) -> Path:
+    """The path ABCDEFGHI of Eq. (33), in the plane Z = 1 m: 16 + 2π m."""
+    z = (0.0, 0.0, 1.0)
+    return make_path(
+        [
+            ("line", (10.72, 0, 1), (10.72, -4, 1)),  # AB
+            ("arc", (9.72, -4, 1), (10.72, -4, 1), z, -np.pi),  # BCD, through (9.72, -5)
+            ("line", (8.72, -4, 1), (8.72, 4, 1)),  # DEF
+            ("arc", (7.72, 4, 1), (8.72, 4, 1), z, np.pi),  # FGH, through (7.72, 5)
+            ("line", (6.72, 4, 1), (6.72, 0, 1)),  # HI
+        ],
+        dtype=dtype,
+    )
+
+
+def time_law(t, horizon, kind: str = "quintic"):
+    """Fraction of the path done at time t, and its first two derivatives.
+
+    "quintic" (default): 10τ³ - 15τ⁴ + 6τ⁵, C², at rest at both ends.
+    "linear": constant speed (jumps in velocity at the ends).
+    """
+    tau = jnp.clip(t / horizon, 0.0, 1.0)
+    if kind == "quintic":
+        p = tau**3 * (10 - 15 * tau + 6 * tau**2)
+        dp = 30 * tau**2 * (1 - tau) ** 2 / horizon
+        ddp = 60 * tau * (1 - tau) * (1 - 2 * tau) / horizon**2
+        return p, dp, ddp
+    if kind == "linear":
+        return tau, jnp.ones_like(tau) / horizon, jnp.zeros_like(tau)
+    raise ValueError(f"time law must be one of {choices(TimeLaw)}, got {kind!r}")
+
+
+# The orientation the notes suggest: z6 along -x, x6 along +z, close to the
+# configuration (0, 33.15°, 26.61°, 0, 30.23°, 0) at the initial point.
+PAPER_ORIENTATION = ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0))
+PAPER_INITIAL_POSITION = (10.7105, 0.0, 0.7069)
+PAPER_INITIAL_GUESS_DEG = (0.0, 33.15, 26.61, 0.0, 30.23, 0.0)
+
+
+class Desired(NamedTuple):
+    """A desired motion sampled on a time grid.
+
+    Attributes:
+        position: (T, 3) end-effector position, m.
+        velocity: (T, 3) m/s.
+        q: (T, 6) joint angles from IK, rad.
+        qd: (T, 6) rad/s.
+        qdd: (T, 6) rad/s^2.
+        residual: (T,) IK residual at each sample.
+    """
+
+    position: jax.Array
+    velocity: jax.Array
+    q: jax.Array
+    qd: jax.Array
+    qdd: jax.Array
+    residual: jax.Array
+
+
+def cartesian_reference(path: Path, times, horizon, law: str = "quintic"):
+    """Position, velocity and acceleration of the path's time law at `times`."""
+
+    def one(t):
+        p, dp, ddp = time_law(t, horizon, law)
+        total = path.length()
+        x, dx = jax.jvp(path.point, (p * total,), (total * jnp.ones_like(p),))
+        ddx = jax.jvp(
+            lambda s: jax.jvp(path.point, (s,), (jnp.ones_like(s),))[1],
+            (p * total,),
+            (jnp.ones_like(p),),
+        )[1]
+        return x, dx * dp, ddx * (total * dp) ** 2 + dx * ddp
+
+    return jax.vmap(one)(times)
+
+
+@jax.jit
+def _joint_reference(arm, rotation, q_start, positions, velocities, accelerations):
+    def solve(q_prev, x):
+        result = inverse_kinematics(arm, pose_matrix(rotation, x), q_prev, iterations=4)
+        return result.q, result
+
+    _, ik = jax.lax.scan(solve, q_start, positions)
+
+    def rates(q, v, a):
+        jac = geometric_jacobian(arm, q)
+        twist = jnp.concatenate([v, jnp.zeros_like(v)])
+        qd = jnp.linalg.solve(jac, twist)
+        accel = jnp.concatenate([a, jnp.zeros_like(a)]) - jacobian_dot_qdot(arm, q, qd)
+        return qd, jnp.linalg.solve(jac, accel)
+
+    qd, qdd = jax.vmap(rates)(ik.q, velocities, accelerations)
+    return ik.q, qd, qdd, ik.residual
+
+
+def _guess(arm: Arm, q_guess) -> jax.Array:
+    """The IK start: `q_guess` (rad), or the notes' configuration."""
+    if q_guess is None:
+        return jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))
+    return jnp.asarray(q_guess, arm.dtype)
+
+
+def desired_motion(
+    arm: Arm,
+    path: Path,
+    times,
+    horizon: float,
+    *,
+    rotation=PAPER_ORIENTATION,
+    q_guess=None,
+    law: str = "quintic",
+) -> Desired:
+    """θ_d, θ̇_d = J⁻¹ẋ_d, θ̈_d = J⁻¹(ẍ_d - J̇θ̇_d) along the path at `times`.
+
+    IK runs along the samples, each warm-started from the last; the first starts
+    from `q_guess` (default: the notes' configuration) with more iterations.
+
+    Args:
+        arm: the (nominal) arm.
+        path: the path.
+        times: (T,) increasing sample times, s.
+        horizon: time at which the path ends, s.
+        rotation: (3, 3) fixed desired end-effector orientation.
+        q_guess: (6,) IK start for the first sample.
+        law: time law, see `time_law`.
+
+    Returns:
+        `Desired` at the samples.
+    """
+    times = jnp.asarray(times, arm.dtype)
+    rotation = jnp.asarray(rotation, arm.dtype)
+    x, v, a = jax.jit(cartesian_reference, static_argnums=(3,))(path, times, horizon, law)
+    guess = _guess(arm, q_guess)
+    first = jax.jit(inverse_kinematics)(arm, pose_matrix(rotation, x[0]), guess)
+    q, qd, qdd, residual = _joint_reference(arm, rotation, first.q, x, v, a)
+    return Desired(x, v, q, qd, qdd, residual)
+
+
+def initial_configuration(
+    arm: Arm, position=PAPER_INITIAL_POSITION, rotation=PAPER_ORIENTATION, q_guess=None
+):
+    """IK for the initial end-effector position with the desired orientation."""
+    guess = _guess(arm, q_guess)
+    pose = pose_matrix(jnp.asarray(rotation, arm.dtype), jnp.asarray(position, arm.dtype))
+    return inverse_kinematics(arm, pose, guess)
+
+
+def ik_tolerance(dtype) -> float:
+    """The largest IK residual `make_reference` accepts by default: 1e-8 in float64,
+    1e-4 in narrower floats (their rounding alone leaves ~1e-6)."""
+    return 1e-8 if jnp.dtype(dtype).itemsize >= 8 else 1e-4
+
+
+class Reference(NamedTuple):
+    """Desired motion on the half-step grid t = k h/2, k = 0 .. 2N, and the start.
+
+    Attributes:
+        time: (2N+1,) s.
+        position: (2N+1, 3) desired end-effector position, m.
+        q, qd, qdd: (2N+1, 6) desired joint motion.
+        rotation: (3, 3) desired end-effector orientation.
+        initial_position: (3,) initial end-effector position, m.
+        initial_guess: (6,) IK start for the initial configuration.
+    """
+
+    time: jax.Array
+    position: jax.Array
+    q: jax.Array
+    qd: jax.Array
+    qdd: jax.Array
+    rotation: jax.Array
+    initial_position: jax.Array
+    initial_guess: jax.Array
+
+
+def make_reference(
+    arm: Arm,
+    config: SimConfig,
+    path: Path | None = None,
+    *,
+    rotation=PAPER_ORIENTATION,
+    initial_position=PAPER_INITIAL_POSITION,
+    initial_guess_deg=PAPER_INITIAL_GUESS_DEG,
+    max_residual: float | None = None,
+) -> Reference:
+    """Samples the desired motion for `config` (IK along the path, once).
+
+    Args:
+        arm: the arm whose kinematics the controller uses.
+        config: the run's settings.
+        path: the path (default: the paper's ABCDEFGHI).
+        rotation: (3, 3) desired orientation, held along the path.
+        initial_position: (3,) initial end-effector position, m.
+        initial_guess_deg: (6,) IK start for the path's first point, degrees.
+        max_residual: largest IK residual accepted (default: `ik_tolerance`).
+
+    Returns:
+        The `Reference`.
+
+    Raises:
+        ValueError: if the path leaves the workspace (IK residual too large).
+    """
+    path = paper_path(arm.dtype) if path is None else path
+    check_dtypes(arm=arm, path=path)
+    check_reference(config)
+    n = 2 * config.num_records * config.substeps
+    times = np.linspace(0.0, config.horizon, n + 1)
+    guess = np.radians(np.asarray(initial_guess_deg, float))
+    desired = desired_motion(
+        arm,
+        path,
+        times,
+        config.path_duration or config.horizon,
+        rotation=rotation,
+        q_guess=guess,
+        law=config.time_law,
+    )
+    if max_residual is None:
+        max_residual = ik_tolerance(arm.dtype)
+    residual = np.asarray(desired.residual)
+    worst = int(np.argmax(residual))
+    if not residual[worst] <= max_residual:
+        raise ValueError(
+            f"the path leaves the workspace: IK residual {residual[worst]:.3g} at t = "
+            f"{times[worst]:.2f} s, point {np.asarray(desired.position[worst]).round(4)} m"
+        )
+    return Reference(
+        time=jnp.asarray(times, arm.dtype),
+        position=desired.position,
+        q=desired.q,
+        qd=desired.qd,
+        qdd=desired.qdd,
+        rotation=jnp.asarray(rotation, arm.dtype),
+        initial_position=jnp.asarray(initial_position, arm.dtype),
+        initial_guess=jnp.asarray(guess, arm.dtype),
+    )

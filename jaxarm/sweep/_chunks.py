@@ -1,0 +1,131 @@
+"""The sharded chunk runner: some runs of a sweep as one jit(shard_map(vmap(simulate))).
+
+A chunk is padded to a fixed size (so one compile serves every chunk) and to a
+multiple of the device count, then split over a 1-D mesh of the devices; the
+reference (and the controller's nominal arm) are replicated.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from ..sim._closed_loop import SimConfig, vmap_simulate
+from ..sim._metrics import Metrics
+from ..sim._path import Reference
+from ..variants._variants import Variants, variant_batch
+from ._distributed import gather
+
+AXIS = "variants"  # the mesh axis the runs are sharded over
+
+
+@functools.lru_cache(maxsize=16)
+def _runner(sim: SimConfig, plant_varies: bool, devices: tuple, options: tuple):
+    """jit(shard_map(vmap(simulate))) over a 1-D mesh of `devices`, and the mesh."""
+    mesh = Mesh(np.asarray(devices, dtype=object), (AXIS,))
+
+    def local(arm, cases, reference, *model):
+        with jax.named_scope("sweep_chunk"):
+            model_arm = model[0] if model else None
+            run = vmap_simulate(plant_varies)
+            return run(arm, cases, reference, sim, model_arm, None).metrics
+
+    runs, shared = PartitionSpec(AXIS), PartitionSpec()
+    in_specs = (runs if plant_varies else shared, runs, shared)
+    in_specs += (shared,) if plant_varies else ()
+    # check_vma=False: no collectives inside, and the replicated reference seeds scan carries
+    sharded = jax.shard_map(local, mesh=mesh, in_specs=in_specs, out_specs=runs, check_vma=False)
+    return jax.jit(sharded, compiler_options=dict(options) or None), mesh
+
+
+class PreparedChunk(NamedTuple):
+    """A chunk ready to run: `fn(*args)` gives the padded batch's `Metrics`.
+
+    Attributes:
+        fn: the jitted, sharded function (`fn.lower(*args).compile()` separates
+            the compile from the run, for timing).
+        args: its arguments, placed on the mesh.
+        count: how many of the padded runs are the requested ones (the first).
+    """
+
+    fn: object
+    args: tuple
+    count: int
+
+    def run(self) -> Metrics:
+        """Runs the chunk; `Metrics` of the requested runs as NumPy arrays (on every
+        process of a multi-process run)."""
+        return jax.tree.map(lambda x: x[: self.count], gather(self.fn(*self.args)))
+
+
+def prepare_chunk(
+    variants: Variants,
+    rows,
+    reference: Reference,
+    *,
+    size: int | None = None,
+    devices=None,
+    compiler_options: dict | None = None,
+) -> PreparedChunk:
+    """Builds the batch of runs `rows`, places it on the devices, and picks the compiled runner.
+
+    Args:
+        variants: from `make_variants`.
+        rows: run indices (at least one).
+        reference: from `make_reference` with `variants.config.sim`.
+        size: pad the batch to this many runs (keep it fixed: one compile for all chunks).
+        devices: the devices to shard over (default: all of JAX's).
+        compiler_options: XLA options for the compile, e.g. on CPU
+            {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+            to compile faster and run slower (short sweeps and tests).
+
+    Returns:
+        `PreparedChunk`.
+    """
+    rows = np.asarray(rows, np.int64)
+    n = len(rows)
+    if n == 0:
+        raise ValueError("a chunk needs at least one run")
+    devices = tuple(jax.devices() if devices is None else devices)
+    padded = -(-max(n, size or n) // len(devices)) * len(devices)  # repeats of the last run
+    batch = variant_batch(variants, np.concatenate([rows, np.full(padded - n, rows[-1])]))
+    plant_varies = variants.config.plant_varies
+    options = tuple(sorted((compiler_options or {}).items()))
+    fn, mesh = _runner(variants.config.sim, plant_varies, devices, options)
+    split, whole = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
+    args = [
+        _place(batch.arm, split if plant_varies else whole),
+        _place(batch.cases, split),
+        _place(reference, whole),
+    ]
+    if plant_varies:
+        args.append(_place(batch.model_arm, whole))
+    return PreparedChunk(fn, tuple(args), n)
+
+
+def _place(tree, sharding: NamedSharding):
+    """Every leaf as a global array with `sharding`, each process supplying only the
+    shards of its own devices (in one process: `jax.device_put`)."""
+
+    def one(x):
+        x = np.asarray(x)
+        return jax.make_array_from_callback(x.shape, sharding, lambda index: x[index])
+
+    return jax.tree.map(one, tree)
+
+
+def run_chunk(variants: Variants, rows, reference: Reference, **options) -> Metrics:
+    """`prepare_chunk(variants, rows, reference, **options).run()`: the runs' metrics.
+
+    Args:
+        variants, rows, reference: as in `prepare_chunk`.
+        **options: its keywords `size`, `devices` and `compiler_options`.
+
+    Returns:
+        `Metrics` of the runs, NumPy arrays of length len(rows).
+    """
+    return prepare_chunk(variants, rows, reference, **options).run()

@@ -1,0 +1,157 @@
+"""`jaxarm tune` definitions: the TOML schema, its checks, and the variants it trains on.
+
+A tune file has a `[tune]` table (what to tune, how, on which variants) and an
+optional `[loss]` table (`LossWeights`); the variants are drawn from a sweep
+config, the same distributions as `jaxarm sweep`. Schema: sweeps/tune.toml.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..base._enums import Schedule
+from ..base._files import read_toml
+from ..control._cases import CASE_NAMES, DEFINING_GAINS
+from ..physics._arm import paper_arm
+from ..sim._closed_loop import SimConfig
+from ..sim._config import PAPER_DURATION
+from ..sim._path import make_reference
+from ..variants._config import load_sweep_config
+from ..variants._validate import (
+    controller,
+    non_negative_int,
+    non_negative_number,
+    one_of,
+    positive_int,
+    positive_number,
+    unknown,
+)
+from ..variants._variants import make_variants, variant_batch
+from ._tune import TUNABLE_GAINS, LossWeights, TuneProblem
+
+
+class TuneConfig(NamedTuple):
+    """A checked `jaxarm tune` definition.
+
+    Attributes:
+        controller: the paper case whose gains are tuned.
+        gains: names of the tuned gains (subset of `TUNABLE_GAINS`).
+        iterations: Adam steps.
+        learning_rate: peak learning rate on the raw parameters.
+        schedule: "constant" or "cosine".
+        clip_norm: global-norm clipping of the raw gradient.
+        train_variants, heldout_variants: variants trained on and held out.
+        heldout_seed_offset: the held-out variants use seed + this.
+        horizon: training rollouts, s (of the paper's 1000 s scenario).
+        heldout_horizon: report rollouts, s.
+        variants: path of the sweep config the variants are drawn from.
+        weights: `LossWeights`.
+    """
+
+    controller: int
+    gains: tuple
+    iterations: int
+    learning_rate: float
+    schedule: str
+    clip_norm: float
+    train_variants: int
+    heldout_variants: int
+    heldout_seed_offset: int
+    horizon: float
+    heldout_horizon: float
+    variants: str | None
+    weights: LossWeights
+
+
+DEFAULTS = dict(
+    controller=4, gains=[n for n in TUNABLE_GAINS if n != "eps_r"], iterations=15,
+    learning_rate=0.05, schedule="cosine", clip_norm=1.0, train_variants=4,
+    heldout_variants=8, heldout_seed_offset=1000, horizon=30.0, heldout_horizon=1000.0,
+    variants=None,
+)  # fmt: skip
+_CHECKS = dict(
+    controller=controller, iterations=positive_int, learning_rate=positive_number,
+    clip_norm=positive_number, train_variants=positive_int, heldout_variants=positive_int,
+    heldout_seed_offset=non_negative_int, horizon=positive_number,
+    heldout_horizon=positive_number,
+)  # fmt: skip
+
+
+def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
+    """Checks a tune definition given as a dict (the parsed TOML).
+
+    Args:
+        data: with table `tune` (required) and `loss`.
+        source: the file, to resolve `tune.variants` against its folder.
+
+    Returns:
+        The `TuneConfig`.
+
+    Raises:
+        ValueError: naming the first unknown key or bad value.
+    """
+    unknown("", data, ("tune", "loss"))
+    if not isinstance(data.get("tune"), dict):
+        raise ValueError("missing table [tune] (with at least 'variants')")
+    table, loss = data["tune"], data.get("loss", {})
+    if not isinstance(loss, dict):
+        raise ValueError(f"'loss' must be a table, got {loss!r}")
+    unknown("tune.", table, tuple(DEFAULTS))
+    unknown("loss.", loss, LossWeights._fields)
+    t = {**DEFAULTS, **table}
+    for key, check in _CHECKS.items():
+        t[key] = check(f"tune.{key}", t[key])
+    t["schedule"] = one_of("tune.schedule", t["schedule"], [m.value for m in Schedule])
+    if not isinstance(t["gains"], list) or not t["gains"]:
+        raise ValueError(f"tune.gains must be a non-empty list of gain names, got {t['gains']!r}")
+    bad = [g for g in t["gains"] if g not in TUNABLE_GAINS]
+    if bad:
+        raise ValueError(f"tune.gains: cannot tune {bad}; tunable: {list(TUNABLE_GAINS)}")
+    if len(set(t["gains"])) != len(t["gains"]):
+        raise ValueError(f"tune.gains repeats a gain: {t['gains']}")
+    defining = [g for g in t["gains"] if g in DEFINING_GAINS.get(t["controller"], ())]
+    if defining:
+        raise ValueError(
+            f"tune.gains: {defining} define case {t['controller']} "
+            f"({CASE_NAMES[t['controller']]}); tuning them would make it another controller"
+        )
+    if not isinstance(t["variants"], str) or not t["variants"]:
+        raise ValueError("tune.variants must name a sweep config to draw variants from")
+    t["variants"] = os.path.join(os.path.dirname(os.path.abspath(source)), t["variants"])
+    for key in ("horizon", "heldout_horizon"):  # the rollouts, checked now, not after training
+        try:
+            SimConfig(horizon=t[key], path_duration=PAPER_DURATION)
+        except ValueError as err:
+            raise ValueError(f"tune.{key}: {err}") from None
+    weights = LossWeights(**{k: non_negative_number(f"loss.{k}", v) for k, v in loss.items()})
+    return TuneConfig(**{**t, "gains": tuple(t["gains"]), "weights": weights})
+
+
+def load_tune_config(path: str) -> TuneConfig:
+    """Reads and checks a tune TOML file (schema: sweeps/tune.toml).
+
+    Raises:
+        ValueError: for a missing file, a TOML syntax error or any bad key or value.
+    """
+    return read_toml(path, "tune config", parse_tune_config)
+
+
+def tuning_config(horizon: float) -> SimConfig:
+    """The rollout tuning trains on: the first `horizon` s of the paper's 1000 s scenario,
+    smoothed laws and metrics, no records."""
+    return SimConfig(horizon=horizon, path_duration=PAPER_DURATION, record=False, smooth=True)
+
+
+def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:
+    """`count` variants of the tuned controller, drawn from `tc.variants` with `seed`,
+    on the paper's path sampled for `config`."""
+    sweep = load_sweep_config(tc.variants)._replace(controllers=(tc.controller,), variants=count)
+    batch = variant_batch(make_variants(sweep, seed), np.arange(count))
+    as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
+    reference = make_reference(paper_arm(), config)
+    return TuneProblem(as_jax(batch.arm), as_jax(batch.cases), reference, as_jax(batch.model_arm))

@@ -1,0 +1,179 @@
+"""The quantities a sweep can vary, as data: one table row per parameter.
+
+Each parameter names where its value goes (`targets`: a path into `Case`, or
+into the plant `Arm` after "arm.") and how it gets there (`mode`): "set"
+replaces the value, "scale" multiplies it, "add" shifts it. A path may end in
+an index, "initial_offset[0]"; a "set" on a vector field (every cylinder's
+diameter) fills it. One generic reader (`own_values`) and one writer
+(`apply`) serve every row, so a new parameter is one line in `PARAMS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..base._domain import NON_NEGATIVE, POSITIVE, REAL, Domain
+from ..base._enums import ParamMode, parse
+from ..control._cases import GAIN_DOMAINS, Case, Gains
+from ..physics._arm import Arm
+
+_STEP = re.compile(r"^(\w+)(?:\[(\d+)\])?$")  # "field" or "field[i]"
+
+
+class Param(NamedTuple):
+    """A quantity a sweep can vary.
+
+    Attributes:
+        targets: paths the value goes to: "disturbance.onset", "gains.k_r",
+            "initial_offset[2]", or "arm.fluid_density" for the plant.
+        mode: "set", "scale" or "add".
+        domain: values it can take.
+        unit: for tables and plots.
+        doc: what a value means.
+    """
+
+    targets: tuple[str, ...]
+    mode: str
+    domain: Domain
+    unit: str
+    doc: str
+
+    @property
+    def side(self) -> str:
+        """ "plant" (the arm and water the controller does not know) or "case"."""
+        return "plant" if self.targets[0].startswith("arm.") else "case"
+
+
+def _param(target, mode, domain, unit, doc) -> Param:
+    targets = (target,) if isinstance(target, str) else tuple(target)
+    mode = parse(ParamMode, mode, "mode")
+    return Param(targets, mode, domain, unit, doc)
+
+
+PARAMS: dict[str, Param] = {
+    "nominal_mass": _param("nominal.mass", "set", NON_NEGATIVE, "", "controller's M-hat = value x M"),
+    "nominal_coriolis": _param("nominal.coriolis", "set", NON_NEGATIVE, "", "controller's C-hat = value x C"),
+    "nominal_gravity": _param("nominal.gravity", "set", NON_NEGATIVE, "", "controller's G-hat = value x G"),
+    "nominal_hydro": _param("nominal.hydro", "set", NON_NEGATIVE, "", "controller's tau_h-hat = value x tau_h"),
+    "torque_scale": _param("disturbance.torque", "scale", NON_NEGATIVE, "", "tau_d = value x the case's tau_d"),
+    "onset": _param("disturbance.onset", "set", NON_NEGATIVE, "s", "switch-on time of tau_d and F_ext"),
+    "force_scale": _param(("disturbance.force", "disturbance.force_amplitude"), "scale", NON_NEGATIVE, "", "F_ext (constant and amplitude) x value"),
+    "force_frequency": _param("disturbance.frequency", "set", NON_NEGATIVE, "rad/s", "frequency of F_ext"),
+    "force_phase": _param("disturbance.phase", "add", REAL, "rad", "added to the phase of every F_ext component"),
+    "initial_offset_x": _param("initial_offset[0]", "set", REAL, "m", "initial end-effector offset along x"),
+    "initial_offset_y": _param("initial_offset[1]", "set", REAL, "m", "initial end-effector offset along y"),
+    "initial_offset_z": _param("initial_offset[2]", "set", REAL, "m", "initial end-effector offset along z"),
+    **{
+        name: _param(f"gains.{name}", "set", GAIN_DOMAINS[name], "", f"Table 2 gain {name} (absolute value)")
+        for name in Gains._fields
+        if name != "force_gain"
+    },
+    "force_gain_scale": _param("gains.force_gain", "scale", POSITIVE, "", "K_F = scale x the case's K_F"),
+    "fluid_density": _param("arm.fluid_density", "set", POSITIVE, "kg/m^3", "the water's density (plant only)"),
+    "drag_coefficient": _param("arm.drag_coefficient", "set", NON_NEGATIVE, "", "Morison C_D (plant only)"),
+    "added_mass_coefficient": _param("arm.added_mass_coefficient", "set", NON_NEGATIVE, "", "Morison C_M (plant only)"),
+    "link_diameter": _param("arm.cylinder_diameter", "set", POSITIVE, "m", "diameter of every cylinder (plant only)"),
+    "link_density": _param("arm.link_density", "set", POSITIVE, "kg/m^3", "density of the solid links: mass and inertia (plant only)"),
+}  # fmt: skip
+
+
+def _steps(path: str) -> list[tuple[str, int | None]]:
+    steps = []
+    for part in path.split("."):
+        match = _STEP.match(part)
+        if match is None:
+            raise ValueError(f"bad parameter path {path!r}")
+        steps.append((match[1], None if match[2] is None else int(match[2])))
+    return steps
+
+
+def _get(root, path: str) -> np.ndarray:
+    node = root
+    for field, index in _steps(path):
+        node = getattr(node, field)
+        if index is not None:
+            node = np.asarray(node)[..., index]
+    return np.asarray(node)
+
+
+def _replace(node, field: str, value):
+    if dataclasses.is_dataclass(node):
+        return dataclasses.replace(node, **{field: value})
+    return node._replace(**{field: value})
+
+
+def _set(root, steps, update, xp):
+    """`root` with the leaf at `steps` replaced by update(leaf); rebuilt, never mutated."""
+    (field, index), rest = steps[0], steps[1:]
+    child = getattr(root, field)
+    if rest:
+        return _replace(root, field, _set(child, rest, update, xp))
+    if index is None:
+        return _replace(root, field, update(xp.asarray(child)))
+    if xp is np:
+        child = np.array(child)
+        child[:, index] = update(child[:, index])
+        return _replace(root, field, child)
+    child = jnp.asarray(child)
+    return _replace(root, field, child.at[:, index].set(update(child[:, index])))
+
+
+def _per_run(v: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(runs,) v shaped to broadcast against the (runs, ...) leaf x."""
+    return v.reshape(v.shape + (1,) * (x.ndim - 1))
+
+
+def own_values(name: str, base: Case, arm: Arm) -> np.ndarray:
+    """(C,) each controller's value of `name` when the sweep leaves it alone.
+
+    Args:
+        name: a key of `PARAMS`.
+        base: the controllers' cases stacked on a leading axis of C.
+        arm: the nominal (unbatched) arm.
+    """
+    param = PARAMS[name]
+    count = base.use_fs.shape[0]
+    if param.mode == "scale":
+        return np.ones(count)
+    if param.mode == "add":
+        return np.zeros(count)
+    target = param.targets[0]
+    if param.side == "plant":  # one arm for every controller; a vector field is filled alike
+        return np.full(count, float(_get(arm, target.removeprefix("arm.")).flat[0]))
+    return np.asarray(_get(base, target), float)
+
+
+def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None]:
+    """Sets parameter `name` to the (runs,) values `v` in batched cases (and plants).
+
+    Args:
+        name: a key of `PARAMS`.
+        cases: `Case` with leaves of leading axis `runs` (NumPy; JAX arrays when `v`
+            is one, e.g. traced for a gradient with respect to the values).
+        arms: the plants, batched alike (None when no plant parameter is varied).
+        v: (runs,) values, cast to the cases' dtype.
+
+    Returns:
+        (cases, arms) with the parameter applied.
+    """
+    param = PARAMS[name]
+    xp = jnp if isinstance(v, jax.Array) else np
+    v = xp.asarray(v, cases.use_fs.dtype)
+    if param.mode == "set":
+        update = lambda x: xp.array(xp.broadcast_to(_per_run(v, x), x.shape))
+    elif param.mode == "scale":
+        update = lambda x: x * _per_run(v, x)
+    else:
+        update = lambda x: x + _per_run(v, x)
+    for target in param.targets:
+        if target.startswith("arm."):
+            arms = _set(arms, _steps(target.removeprefix("arm.")), update, xp)
+        else:
+            cases = _set(cases, _steps(target), update, xp)
+    return cases, arms

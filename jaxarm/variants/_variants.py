@@ -1,0 +1,191 @@
+"""A sweep's variants: the draws, and any subset of its runs as one batch.
+
+Run r of a sweep is variant r // C under controller r % C (C controllers).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import numpy as np
+
+from ..base._dtypes import float_dtype
+from ..control._cases import Case, TunedGains, paper_cases
+from ..physics._arm import Arm, paper_arm
+from ._config import SweepConfig
+from ._distributions import grid_size, uniforms
+from ._params import PARAMS, apply, own_values
+
+
+def sample_variants(config: SweepConfig, seed: int) -> dict[str, np.ndarray]:
+    """Every variant's parameter values, checked against their domains.
+
+    Variant i's value of parameter p depends only on (p's distribution, seed, i)
+    (grids: on i and the grid), so the first k variants of a longer sweep are
+    those of a shorter one.
+
+    Args:
+        config: the sweep.
+        seed: non-negative integer.
+
+    Returns:
+        name -> (variants,) float64 values, in `config.params` order.
+
+    Raises:
+        ValueError: for a bad seed, or a drawn value outside its parameter's domain.
+    """
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    n = config.variants
+    index = np.arange(n)
+    out: dict[str, np.ndarray] = {}
+    grid = [(k, d) for k, d in config.params.items() if d.dist == "grid"]
+    point = index % grid_size(config.params)
+    for name, d in reversed(grid):  # the last grid parameter varies fastest
+        out[name] = np.asarray(d.values)[point % len(d.values)]
+        point = point // len(d.values)
+    for name, d in config.params.items():
+        if d.dist != "grid":
+            out[name] = d.draw(uniforms(int(seed), name, n))
+    for name in config.params:
+        ok = PARAMS[name].domain.contains(out[name])
+        if not ok.all():
+            i = int(np.argmin(ok))
+            raise ValueError(
+                f"params.{name}: variant {i} drew {out[name][i]:g}, impossible for {name} "
+                f"(domain {PARAMS[name].domain}); bound the distribution with low/high"
+            )
+    return {name: out[name].astype(np.float64) for name in config.params}
+
+
+class Variants(NamedTuple):
+    """A sweep's variants, drawn and ready to batch.
+
+    Attributes:
+        config: the sweep.
+        seed: its seed.
+        samples: parameter name -> (variants,) drawn values.
+        base: the controllers' paper cases stacked on a leading axis (NumPy leaves).
+        arm: the nominal arm (the controller's, and the plant's unless the plant varies).
+        gains: the tuned gains its controller runs with (or None: Table 2).
+    """
+
+    config: SweepConfig
+    seed: int
+    samples: dict[str, np.ndarray]
+    base: Case
+    arm: Arm
+    gains: TunedGains | None
+
+    @property
+    def dtype(self):
+        return self.arm.dtype
+
+
+class VariantBatch(NamedTuple):
+    """Some runs of a sweep as one batch (NumPy leaves, leading axis = run).
+
+    Attributes:
+        arm: the plants, batched, when the config varies the plant; else the nominal arm.
+        cases: batched `Case`.
+        model_arm: the controller's arm (the nominal one) when the plant varies, else None.
+        values: parameter name -> (runs,) value each run used (a parameter
+            restricted to some controllers shows the others' own value).
+        variant, controller: (runs,) variant index and paper case of each run.
+    """
+
+    arm: Arm
+    cases: Case
+    model_arm: Arm | None
+    values: dict[str, np.ndarray]
+    variant: np.ndarray
+    controller: np.ndarray
+
+
+def make_variants(
+    config: SweepConfig, seed: int = 0, *, dtype=None, gains: TunedGains | None = None
+) -> Variants:
+    """Draws the variants of `config` (checking every drawn value) and the base cases.
+
+    Args:
+        config: the sweep.
+        seed: non-negative integer.
+        dtype: float dtype of the runs (default: JAX's default float).
+        gains: gains tuned for one controller (`jaxarm.load_gains`); only that
+            controller's runs use them.
+
+    Returns:
+        `Variants`.
+
+    Raises:
+        ValueError: for a drawn value outside its domain or a bad gain.
+    """
+    if gains is not None and not isinstance(gains, TunedGains):
+        raise ValueError(
+            f"gains must be a TunedGains(controller, gains) (see jaxarm.load_gains), got {gains!r}"
+        )
+    dtype = float_dtype(dtype)
+    samples = sample_variants(config, seed)
+    cases = paper_cases(config.controllers, gains, dtype=dtype)
+    base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
+    return Variants(config, int(seed), samples, base, paper_arm(dtype=dtype), gains)
+
+
+def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
+    """Parameter name -> (len(rows),) value each run uses: the variant's draw, or the
+    controller's own value where the parameter is restricted to other controllers."""
+    config = variants.config
+    rows = np.asarray(rows, np.int64)
+    count = len(config.controllers)
+    which = rows % count
+    controller = np.asarray(config.controllers)[which]
+    nominal = jax.tree.map(np.asarray, variants.arm)
+    values = {}
+    for name, dist in config.params.items():
+        own = own_values(name, variants.base, nominal)[which]
+        applies = (
+            np.ones(len(rows), bool)
+            if dist.controllers is None
+            else np.isin(controller, dist.controllers)
+        )
+        values[name] = np.where(applies, variants.samples[name][rows // count], own)
+    return values
+
+
+def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> VariantBatch:
+    """The runs `rows` of the sweep as one batch.
+
+    Args:
+        variants: from `make_variants`.
+        rows: run indices; run r is variant r // C under controller r % C.
+        unapplied: parameters left at the base cases' values (their draws are still in
+            `values`): the worst-case search applies its own values of these, and a
+            "scale" or "add" parameter must not be applied twice.
+
+    Returns:
+        `VariantBatch`.
+    """
+    config = variants.config
+    rows = np.asarray(rows, np.int64)
+    count = len(config.controllers)
+    variant, which = rows // count, rows % count
+    cases = jax.tree.map(lambda x: x[which], variants.base)
+    nominal = jax.tree.map(np.asarray, variants.arm)
+    arms = (
+        jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + x.shape).copy(), nominal)
+        if config.plant_varies
+        else None
+    )
+    values = run_values(variants, rows)
+    for name, v in values.items():
+        if name not in unapplied:
+            cases, arms = apply(name, cases, arms, v)
+    return VariantBatch(
+        arm=arms if config.plant_varies else variants.arm,
+        cases=cases,
+        model_arm=variants.arm if config.plant_varies else None,
+        values=values,
+        variant=variant,
+        controller=np.asarray(config.controllers)[which],
+    )

@@ -1,0 +1,385 @@
+"""Worst cases by gradient: ascent over a sweep's uncertainty box, against random search.
+
+For one controller, the box holds every continuous parameter of a sweep config
+(uniform and loguniform bounds; a normal's low/high, or mean ± 3 std); discrete ones
+(fixed, choice, grid) keep the values the sweep draws. K starts, drawn as the sweep
+draws them, climb the metric together in one vmapped batch: each coordinate is the
+sigmoid of a raw parameter onto its interval (log-scaled for loguniform), Adam on the
+raw ones. The search runs the smoothed laws and metrics (`SimConfig(smooth=True)`);
+what it finds is re-evaluated as printed, and that is what is reported. Random search
+over the same box with the same compute (one gradient counted as its measured cost in
+forward rollouts) is the baseline.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import time
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from ..base._enums import SearchMetric, parse
+from ..base._errors import InputError
+from ..io._store import write_npz
+from ..sim._closed_loop import SimConfig, vmap_simulate
+from ..sim._path import make_reference
+from ..variants._config import SweepConfig
+from ..variants._params import apply
+from ..variants._variants import make_variants, variant_batch
+from ._box import Box, uncertainty_box
+
+
+class Search(NamedTuple):
+    """A worst-case search of one controller.
+
+    Attributes:
+        controller: the paper case.
+        box: the box searched.
+        history: (iterations + 1, K) smoothed metric per start, before each step and at the end.
+        values: (K, P) each start's best point (its largest smoothed metric).
+        printed: (K,) the metric at those points with the laws and metrics as printed
+            (inf where the run diverged: the worst case there is).
+        rollouts: forward-rollout equivalents spent (gradients counted at `gradient_cost`).
+        gradient_cost: measured time of one gradient over one forward pass.
+        random_values: (R, P) the random search's points (uniform in the box, log-uniform
+            on log scales; R whole batches of K, point r run with start r mod K's other
+            draws); random_printed: (R,) its metric as
+            printed (inf: diverged).
+        sensitivity: (P,) ∂metric/∂p × (high - low) at the box's centre (smoothed; the
+            discrete parameters at the first start's draws).
+        seconds: wall time.
+    """
+
+    controller: int
+    box: Box
+    history: np.ndarray
+    values: np.ndarray
+    printed: np.ndarray
+    rollouts: float
+    gradient_cost: float
+    random_values: np.ndarray
+    random_printed: np.ndarray
+    sensitivity: np.ndarray
+    seconds: float
+
+
+class SearchProblem(NamedTuple):
+    """One controller's search, compiled once: the box, the K drawn starts, and the
+    metric as jitted functions of the (K, P) box values.
+
+    Attributes:
+        controller: the paper case.
+        metric: the `Metrics` field searched.
+        box: the box.
+        drawn: (K, P) the starts' drawn values of the box parameters.
+        args: (cases, arms, model_arm, reference) of the K starts: the draws of the
+            parameters outside the box applied, the box's left at the base values.
+        smooth: values -> (K,) smoothed metric.
+        gradient: values -> ((sum, (K,) smoothed metric), (K, P) gradient).
+        printed: values -> `Metrics` with the laws and metrics as printed.
+        traces: values -> `Rollout` with records, as printed (compiled on first use).
+        key: what defines the search (settings, box, draws), to match a checkpoint.
+    """
+
+    controller: int
+    metric: str
+    box: Box
+    drawn: np.ndarray
+    args: tuple
+    smooth: object
+    gradient: object
+    printed: object
+    traces: object
+    key: str
+
+    def printed_metric(self, values) -> np.ndarray:
+        """(K,) the metric as printed; inf where the run diverged (the worst case there is)."""
+        m = self.printed(jnp.asarray(values), *self.args)
+        return np.where(np.asarray(m.diverged), np.inf, np.asarray(getattr(m, self.metric)))
+
+    def records(self, values):
+        """`Records` of the K runs at (K, P) `values`, laws and metrics as printed."""
+        return jax.device_get(self.traces(jnp.asarray(values), *self.args).records)
+
+
+def search_problem(
+    config: SweepConfig,
+    controller: int,
+    *,
+    metric: str = "max_error_after_onset",
+    starts: int = 4,
+    seed: int = 0,
+    compiler_options: dict | None = None,
+) -> SearchProblem:
+    """The box of `controller` in `config`, its K starts drawn as the sweep draws them,
+    and the metric's jitted functions (`compiler_options`: XLA options for their
+    compiles, as in `prepare_chunk`).
+
+    Raises:
+        ValueError: for an unknown metric, a controller not in the config, starts < 1
+            or an empty box, before anything compiles.
+    """
+    metric = parse(SearchMetric, metric, "metric")
+    if controller not in config.controllers:
+        raise ValueError(f"case {controller} is not among the config's {config.controllers}")
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise InputError("starts", f"must be a positive integer, got {starts!r}")
+    box = uncertainty_box(config, controller)
+    sweep = config._replace(controllers=(controller,), variants=starts)
+    variants = make_variants(sweep, seed)
+    batch = variant_batch(variants, np.arange(starts), unapplied=box.names)
+    reference = make_reference(variants.arm, sweep.sim)
+    as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
+    args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
+    drawn = np.stack([batch.values[n] for n in box.names], axis=1)
+    options = tuple(sorted((compiler_options or {}).items()))
+    compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
+    key = repr((controller, metric, starts, seed, sweep.sim, box.names, drawn.tolist(),
+                box.low.tolist(), box.high.tolist()))  # fmt: skip
+    return SearchProblem(controller, metric, box, drawn, args, *compiled, key)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple):
+    """(smooth, gradient, printed, traces) jitted once per program: every controller and every
+    call with the same box and settings reuses the compiles (the values are arguments)."""
+    smooth_runs = _runs_fn(sim, plant_varies, names, smooth=True, record=False)
+    smooth = lambda values, *a: getattr(smooth_runs(values, *a).metrics, metric)
+    printed_runs = _runs_fn(sim, plant_varies, names, smooth=False, record=False)
+
+    def total(values, *a):
+        per_start = smooth(values, *a)
+        return jnp.sum(per_start), per_start
+
+    jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
+    return (
+        jit(smooth),
+        jit(jax.value_and_grad(total, has_aux=True)),
+        jit(lambda values, *a: printed_runs(values, *a).metrics),
+        jit(_runs_fn(sim, plant_varies, names, smooth=False, record=True)),
+    )
+
+
+def _runs_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth, record):
+    """(values (K, P), cases, arms, model, reference) -> the K runs' `Rollout`."""
+    sim = dataclasses.replace(sim, smooth=smooth, record=record)
+    run = vmap_simulate(plant_varies)
+
+    def runs_of(values, cases, arms, model_arm, reference):
+        for j, name in enumerate(names):
+            cases, arms = apply(name, cases, arms, values[:, j])
+        return run(arms, cases, reference, sim, model_arm, None)
+
+    return runs_of
+
+
+def worst_case_search(
+    problem: SearchProblem,
+    *,
+    iterations: int = 10,
+    learning_rate: float = 0.3,
+    seed: int = 0,
+    free: tuple[str, ...] | None = None,
+    log=None,
+    checkpoint: str | None = None,
+) -> Search:
+    """Gradient ascent of the problem's metric from its K starts, then random search over
+    the same box with the same compute, and the sensitivities at the box's centre.
+
+    Args:
+        problem: from `search_problem`.
+        iterations: Adam steps.
+        learning_rate: on the raw (sigmoid) coordinates.
+        seed: of the random search.
+        free: search only these box parameters (the others stay at their draws).
+        log: called with one line per iteration and per tenth of the random search.
+        checkpoint: an .npz path written after every step (atomically): a search
+            interrupted and called again with the same arguments resumes where it
+            stopped, and a finished one is read back, not rerun.
+
+    Returns:
+        `Search`.
+
+    Raises:
+        ValueError: for bad iterations, or a checkpoint of another search.
+    """
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise InputError("iterations", f"must be a positive integer, got {iterations!r}")
+    key = repr((problem.key, iterations, learning_rate, seed, free))
+    saved = _read_checkpoint(checkpoint, key)
+    if "sensitivity" in saved:
+        return _search_from(problem, problem.box, saved)
+    store = _Checkpoint(checkpoint, key, float(saved.get("seconds", 0.0)))
+    mask = np.array([free is None or n in free for n in problem.box.names], float)
+    ascent = _Ascent.resume(problem, optax.adam(learning_rate), saved)
+    ascent.run(problem, mask, iterations, store, log)
+    if "cost" in saved:
+        cost = float(saved["cost"])
+    else:
+        cost = _gradient_cost(problem, ascent.raw, ascent.grad_seconds)
+    printed = saved.get("printed", problem.printed_metric(ascent.best))
+    starts = len(problem.drawn)
+    rollouts = starts * iterations * cost + starts  # the gradients and the last point
+    done = dict(cost=cost, printed=printed)
+    points, random_printed = _random_search(
+        problem, mask, seed, rollouts, list(saved.get("random_printed", [])),
+        lambda found: store.write(ascent, **done, random_printed=np.asarray(found)), log,
+    )  # fmt: skip
+    result = dict(**done, random_printed=np.asarray(random_printed), random_values=points,
+                  rollouts=rollouts, sensitivity=_sensitivity(problem),
+                  seconds=store.seconds())  # fmt: skip
+    store.write(ascent, **result)
+    history = np.asarray(ascent.history)
+    return _search_from(problem, problem.box, dict(history=history, values=ascent.best, **result))
+
+
+class _Checkpoint:
+    """Where a search writes its progress after every step (atomically), if anywhere."""
+
+    def __init__(self, path: str | None, key: str, seconds_before: float):
+        self.path, self.key = path, key
+        self.seconds_before, self.tic = seconds_before, time.perf_counter()
+
+    def seconds(self) -> float:
+        """The search's time, over every session that worked on it."""
+        return self.seconds_before + time.perf_counter() - self.tic
+
+    def write(self, ascent: _Ascent, **more) -> None:
+        if self.path is None:
+            return
+        leaves = {f"adam{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(ascent.state))}
+        more.setdefault("seconds", self.seconds())
+        write_npz(
+            self.path, key=self.key, raw=ascent.raw, history=np.asarray(ascent.history),
+            values=ascent.best, best_metric=ascent.best_metric,
+            grad_seconds=ascent.grad_seconds, **leaves, **more,
+        )  # fmt: skip
+
+
+@dataclasses.dataclass
+class _Ascent:
+    """The gradient ascent's state: Adam on the raw coordinates, from every start."""
+
+    optimizer: optax.GradientTransformation
+    raw: jax.Array  # (K, P) raw coordinates of the K starts
+    state: optax.OptState
+    history: list  # per iteration, (K,) metric of each start
+    best: np.ndarray  # (K, P) values of each start's best point so far
+    best_metric: np.ndarray  # (K,)
+    grad_seconds: list  # wall time of each gradient after the first of a session
+
+    @classmethod
+    def resume(cls, problem: SearchProblem, optimizer, saved: dict) -> _Ascent:
+        """From the drawn starts, or where a checkpoint left off."""
+        box = problem.box
+        raw = jnp.asarray(saved.get("raw", box.raw(problem.drawn)))
+        state = optimizer.init(raw)
+        if "raw" in saved:
+            treedef = jax.tree.structure(state)
+            state = jax.tree.unflatten(treedef, [jnp.asarray(saved[f"adam{i}"])
+                                                 for i in range(treedef.num_leaves)])  # fmt: skip
+        return cls(
+            optimizer, raw, state, list(saved.get("history", [])),
+            saved.get("values", np.asarray(box.values(raw))),
+            saved.get("best_metric", np.full(len(problem.drawn), -np.inf)),
+            list(saved.get("grad_seconds", [])),
+        )  # fmt: skip
+
+    def run(self, problem: SearchProblem, mask, iterations: int, store: _Checkpoint, log) -> None:
+        """The steps left up to `iterations`, and the last point's metric."""
+        box, args = problem.box, problem.args
+        slope = jax.jit(lambda r: jax.jvp(box.values, (r,), (jnp.ones_like(r),))[1])  # elementwise
+        first = len(self.history)
+        for it in range(first, iterations + 1):
+            values = box.values(self.raw)
+            if it == iterations:  # the last point needs only its value
+                per_start = np.asarray(problem.smooth(values, *args))
+            else:
+                t0 = time.perf_counter()
+                (_, per_start), grad_v = problem.gradient(values, *args)
+                per_start = np.asarray(per_start)
+                if it > first:  # the first gradient of a session compiles
+                    self.grad_seconds.append(time.perf_counter() - t0)
+            self.history.append(per_start)
+            better = per_start > self.best_metric
+            self.best = np.where(better[:, None], np.asarray(values), self.best)
+            self.best_metric = np.where(better, per_start, self.best_metric)
+            if it < iterations:
+                grad_raw = grad_v * slope(self.raw) * mask
+                grad_raw = jnp.where(jnp.isfinite(grad_raw), grad_raw, 0.0)
+                updates, self.state = self.optimizer.update(-grad_raw, self.state, self.raw)
+                self.raw = optax.apply_updates(self.raw, updates)  # ascent: -grad above
+                if log is not None:
+                    log(f"case {problem.controller} iteration {it + 1}/{iterations}: "
+                        f"{problem.metric} {float(np.nanmax(per_start)):.5g} (best start, "
+                        "smoothed)")  # fmt: skip
+            store.write(self)
+
+
+def _gradient_cost(problem: SearchProblem, raw, grad_seconds: list) -> float:
+    """One gradient in forward passes, both timed after their compiles."""
+    t0 = time.perf_counter()
+    jax.block_until_ready(problem.smooth(problem.box.values(raw), *problem.args))
+    forward_s = time.perf_counter() - t0
+    gradient_s = float(np.median(grad_seconds)) if grad_seconds else forward_s
+    return max(1.0, gradient_s / forward_s)
+
+
+def _random_search(problem: SearchProblem, mask, seed: int, rollouts: float, found: list,
+                   save, log):  # fmt: skip
+    """Random points of the box in whole batches of K, at least `rollouts` of them, and
+    their printed metric (continuing `found`; `save(found)` after each batch)."""
+    box, starts = problem.box, len(problem.drawn)
+    budget = max(starts, starts * math.ceil(rollouts / starts))
+    rng = np.random.default_rng([seed, 7])
+    points = np.asarray(box.from_unit(rng.random((budget, len(box.names))), np))
+    drawn = np.tile(problem.drawn, (budget // starts, 1))
+    points = np.where(mask[None, :] > 0, points, drawn)
+    for k in range(len(found), budget, starts):
+        found.extend(problem.printed_metric(points[k : k + starts]))
+        save(found)
+        done = k // starts + 1
+        if log is not None and done % max(1, budget // starts // 10) == 0:
+            log(f"case {problem.controller} random search: {k + starts}/{budget} rollouts")
+    return points, found
+
+
+def _sensitivity(problem: SearchProblem) -> np.ndarray:
+    """(P,) the metric's gradient at the box's centre, times each interval's width."""
+    box = problem.box
+    centre = np.tile(box.centre(), (len(problem.drawn), 1))
+    _, grad_c = problem.gradient(jnp.asarray(centre), *problem.args)
+    return np.asarray(grad_c)[0] * (box.high - box.low)
+
+
+def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
+    return Search(
+        problem.controller, box, np.asarray(f["history"]), np.asarray(f["values"]),
+        np.asarray(f["printed"]), float(f["rollouts"]), float(f["cost"]),
+        np.asarray(f["random_values"]), np.asarray(f["random_printed"]),
+        np.asarray(f["sensitivity"]), float(f["seconds"]),
+    )  # fmt: skip
+
+
+def _read_checkpoint(path: str | None, key: str) -> dict:
+    """The arrays of a checkpoint of this search ({} if none yet)."""
+    if path is None or not os.path.exists(path):
+        return {}
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            saved = {k: f[k] for k in f.files}
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} is not a readable search checkpoint ({err}); remove it") from None
+    if str(saved.get("key")) != key:
+        raise ValueError(
+            f"{path} holds another search (other settings, box or draws): choose another folder "
+            "or remove the file to start afresh"
+        )
+    return saved
