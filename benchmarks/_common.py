@@ -2,30 +2,20 @@
 
 from __future__ import annotations
 
-import os
-import platform
 import resource
 import time
 
 import jax
 import jax.numpy as jnp
+from _machine import describe, one_line
 
 import jaxarm as ja
 
 
 def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
-        cpu = names[0] if names else cpu
-    except OSError:
-        pass
-    devices = ", ".join(sorted({d.device_kind for d in jax.devices()}))
-    return (
-        f"{cpu}, {os.cpu_count()} logical CPUs; JAX {jax.__version__} on {jax.default_backend()} "
-        f"({devices}); x64 {'on' if jax.config.jax_enable_x64 else 'off'}"
-    )
+    """The machine in one line (this process's JAX: it initialises the backend)."""
+    x64 = "on" if jax.config.jax_enable_x64 else "off"
+    return f"{one_line(describe())}; x64 {x64}"
 
 
 def best_of(fn, *args, repeat: int = 5, number: int = 1) -> float:

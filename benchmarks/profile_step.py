@@ -1,6 +1,6 @@
 """Where a closed-loop step's time goes: a `jax.profiler` trace summed by named scope.
 
-    python benchmarks/profile_step.py [--batches 1,1024] [--horizon 2]
+    python benchmarks/profile_step.py [--batches 1,1024] [--horizon 2] [--json PATH]
 
 The closed loop of `benchmarks/closed_loop.py` (plant = controller's model, cases 1-5
 interleaved, float64, metrics only) runs once under `jax.profiler.trace`. Every XLA
@@ -32,6 +32,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 from _common import closed_loop_batch, machine  # noqa: E402
+from _tables import add_json_argument, finish, progress, table  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
@@ -106,30 +107,56 @@ def profile(arm, batch: int, horizon: float) -> tuple[dict[str, float], float, f
     return per_step, wall * 1e6 / variant_steps, matched / variant_steps
 
 
+def measure(batches=(1, 1024), horizon=2.0) -> dict:
+    batches = [int(b) for b in batches]
+    arm = ja.paper_arm()
+    results = {}
+    for b in batches:
+        results[b] = profile(arm, b, horizon)
+        progress(f"batch {b}: {results[b][1]:.2f} µs per variant-step under the profiler")
+    rows = []
+    for b in batches:
+        per_step, _, matched = results[b]
+        for label in [label for label, _ in SCOPES] + [REST]:
+            us = per_step.get(label, 0.0)
+            rows.append(dict(scope=label, batch=b, us=us, share=us / matched))
+    totals = [dict(batch=b, scoped_us=results[b][2], wall_us=results[b][1]) for b in batches]
+    tables = [
+        table(
+            "scopes", "Where a closed-loop step's time goes",
+            f"Microseconds per variant-step of the XLA thunks in each named scope, from one "
+            f"`jax.profiler` trace of the closed loop over {horizon:g} s (cases 1-5, plant = "
+            "model), and their share of the scoped total; a fusion counts in its root's scope.",
+            [("scope", "scope", ""), ("batch", "batch", "d"), ("us", "µs per variant-step", ".2f"),
+             ("share", "share", ".0%")],
+            rows, key=("scope", "batch"),
+        ),
+        table(
+            "profile_totals", "Profiled totals",
+            "The sum of the scoped thunks and the wall time of the profiled call, µs per "
+            "variant-step (the profiler's own cost dominates at batch 1).",
+            [("batch", "batch", "d"), ("scoped_us", "sum of scoped thunks (µs)", ".2f"),
+             ("wall_us", "wall of the profiled call (µs)", ".2f")],
+            totals, key=("batch",),
+        ),
+    ]  # fmt: skip
+    return dict(
+        benchmark="profile_step",
+        settings=dict(batches=batches, horizon=horizon, dtype="float64"),
+        machine=machine(),
+        summary=f"float64, horizon {horizon:g} s, closed loop of cases 1-5 (plant = model)",
+        tables=tables,
+        notes=[],
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--batches", default="1,1024")
     parser.add_argument("--horizon", type=float, default=2.0)
+    add_json_argument(parser)
     args = parser.parse_args()
-    batches = [int(b) for b in args.batches.split(",")]
-    arm = ja.paper_arm()
-    print(f"machine: {machine()}")
-    print(f"float64, horizon {args.horizon:g} s, closed loop of cases 1-5 (plant = model); µs "
-          "per variant-step of the thunks in each scope (share of the scoped total)\n")  # fmt: skip
-    results = {b: profile(arm, b, args.horizon) for b in batches}
-    print("| scope | " + " | ".join(f"batch {b}" for b in batches) + " |")
-    print("|---|" + "---|" * len(batches))
-    for label in [label for label, _ in SCOPES] + [REST]:
-        cells = []
-        for b in batches:
-            per_step, _, matched = results[b]
-            us = per_step.get(label, 0.0)
-            cells.append(f"{us:.2f} ({us / matched:.0%})")
-        print(f"| {label} | " + " | ".join(cells) + " |")
-    print("| **sum of scoped thunks** | "
-          + " | ".join(f"{results[b][2]:.2f}" for b in batches) + " |")  # fmt: skip
-    print("| wall time of the profiled call | "
-          + " | ".join(f"{results[b][1]:.2f}" for b in batches) + " |")  # fmt: skip
+    finish(measure(args.batches.split(","), args.horizon), args)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
     python benchmarks/sweep.py [--batches 1,64,256,1024] [--horizon 0.5]
                                [--dtypes float64,float32] [--single 8] [--pinocchio 2]
                                [--config sweeps/robustness.toml]
-                               [--dynamics recursive,autodiff]
+                               [--dynamics recursive,autodiff] [--json PATH]
 
 The runs are those of a sweep config (default: the robustness sweep, whose
 plant and model arms differ), with the disturbance onset moved to mid-horizon
@@ -46,9 +46,9 @@ def _setup(config_path: str, horizon: float, runs: int, float64: bool, dynamics:
 
     import jaxarm as ja
 
-    config = ja.load_sweep_config(config_path)
+    config = ja.sweep.load_sweep_config(config_path)
     params = dict(config.params)
-    params["onset"] = ja.Distribution("fixed", value=horizon / 2)
+    params["onset"] = ja.variants.Distribution("fixed", value=horizon / 2)
     config = config._replace(
         variants=max(1, math.ceil(runs / len(config.controllers))),
         chunk=runs,
@@ -56,7 +56,7 @@ def _setup(config_path: str, horizon: float, runs: int, float64: bool, dynamics:
         sim=dataclasses.replace(config.sim, horizon=horizon, dynamics=dynamics),
     )
     dtype = jnp.float64 if float64 else jnp.float32
-    return config, ja.make_variants(config, seed=0, dtype=dtype)
+    return config, ja.variants.make_variants(config, seed=0, dtype=dtype)
 
 
 def _best(fn, budget_s: float = 5.0, repeat: int = 3):
@@ -87,7 +87,7 @@ def worker_vmap(args) -> dict:
         args.config, args.horizon, args.batch, args.dtype == "float64", args.dynamics
     )
     reference = ja.make_reference(variants.arm, config.sim)
-    chunk = ja.prepare_chunk(variants, np.arange(args.batch), reference, size=args.batch)
+    chunk = ja.sweep.prepare_chunk(variants, np.arange(args.batch), reference, size=args.batch)
     tic = time.perf_counter()
     compiled = chunk.fn.lower(*chunk.args).compile()
     compile_s = time.perf_counter() - tic
@@ -114,7 +114,7 @@ def worker_single(args) -> dict:
     n = max(args.single, args.pinocchio if args.dtype == "float64" else 0)
     config, variants = _setup(args.config, args.horizon, n, args.dtype == "float64", args.dynamics)
     reference = ja.make_reference(variants.arm, config.sim)
-    batch = ja.variant_batch(variants, np.arange(n))
+    batch = ja.variants.variant_batch(variants, np.arange(n))
     single = ja.simulate_jit
 
     def run(i):
@@ -415,13 +415,93 @@ def _spawn(kind: str, args, **extra) -> dict:
     return json.loads(lines[-1][len("RESULT ") :])
 
 
-def _row(dtype, how, r) -> str:
-    steps = r["runs"] * r["steps"]
-    rate = steps / r["run_s"]
-    compile_s = f"{r['compile_s']:.1f}" if "compile_s" in r else "-"
-    peak = f"{r['peak_mib']:.0f}" if "peak_mib" in r else "(in the row above)"
-    return (f"| {dtype} | {how} | {r['runs']} | {compile_s} | {r['run_s']:.2f} | {rate:,.0f} | "
-            f"{1e6 / rate:.0f} | {peak} |")  # fmt: skip
+def _row(dtype, how, plant, batch, r) -> dict:
+    rate = r["runs"] * r["steps"] / r["run_s"]
+    return dict(
+        dtype=dtype, how=how, plant=plant, batch=batch, runs=r["runs"],
+        compile_s=r.get("compile_s"), run_s=r["run_s"], variant_steps_per_s=rate,
+        us_per_variant_step=1e6 / rate, peak_mib=r.get("peak_mib"),
+    )  # fmt: skip
+
+
+def measure(args) -> dict:
+    """The vmapped rows (each batch in a process of its own), one at a time, Pinocchio."""
+    import numpy as np
+    from _machine import describe_in_subprocess, one_line
+    from _tables import progress, table
+
+    batches = [int(b) for b in args.batches.split(",")]
+    dtypes = args.dtypes.split(",")
+    plants = args.dynamics.split(",")
+    steps = round(args.horizon / 0.01)
+    rows, e_t, pin_result = [], {}, None
+    for dtype in dtypes:
+        for dynamics in plants:
+            for batch in batches:
+                r = _spawn("vmap", args, batch=batch, dtype=dtype, dynamics=dynamics)
+                e_t.setdefault((dtype, batch), r["e_t"])
+                rows.append(_row(dtype, "vmap", dynamics, batch, r))
+                progress(f"{dtype}, vmap, batch {batch}, {dynamics}: "
+                         f"{rows[-1]['variant_steps_per_s']:,.0f} variant-steps/s")  # fmt: skip
+        r = _spawn("single", args, dtype=dtype)
+        rows.append(_row(dtype, "one at a time: jit(simulate) in a loop", plants[0], None, r))
+        if "pinocchio" in r:
+            pin_result = r["pinocchio"]
+            rows.append(_row("float64", "Pinocchio + NumPy loop (same law and RK4)", "Pinocchio",
+                             None, pin_result))  # fmt: skip
+    workload = (
+        f"runs of {os.path.relpath(args.config, ROOT)} (controllers interleaved; disturbance "
+        f"onset moved to {args.horizon / 2:g} s), {args.horizon:g} s each = {steps} RK4 steps of "
+        "0.01 s, metrics only"
+    )
+    tables = [table(
+        "sweep", "Sweep throughput",
+        f"Variant-steps per second of the sweep's own compiled chunk (vmap; each batch in a "
+        f"process of its own, peak RSS including the compile), of jit(simulate) on one run at "
+        f"a time, and of the same closed loop in NumPy on Pinocchio; {workload}.",
+        [("dtype", "dtype", ""), ("how", "how", ""), ("plant", "plant", ""),
+         ("batch", "batch", "d"), ("runs", "runs", "d"), ("compile_s", "compile (s)", ".1f"),
+         ("run_s", "run (s)", ".2f"), ("variant_steps_per_s", "variant-steps/s", ",.0f"),
+         ("us_per_variant_step", "µs per variant-step", ",.0f"),
+         ("peak_mib", "peak RSS (MiB)", ".0f")],
+        rows, key=("dtype", "how", "plant", "batch"),
+    )]  # fmt: skip
+    if pin_result:
+        diff = pin_result["relative_difference"]
+        worst = max(diff, key=diff.get)
+        tables.append(table(
+            "pinocchio_agreement", "Pinocchio + NumPy against jaxarm",
+            "The largest relative difference of the metrics between the NumPy closed loop on "
+            "Pinocchio and jaxarm, same runs, float64.",
+            [("cases", "cases", ""), ("largest", "largest difference", ".1e"),
+             ("worst_metric", "in", ""), ("e_t", "E_t", ".1e"), ("e_f", "E_f", ".1e")],
+            [dict(cases=",".join(map(str, pin_result["controllers"])), largest=diff[worst],
+                  worst_metric=worst, e_t=diff["e_t"], e_f=diff["e_f"])],
+            key=("cases",),
+        ))  # fmt: skip
+    if "float32" in dtypes and "float64" in dtypes:
+        batch = max(batches)
+        a, b = (e_t.get((d, batch)) for d in ("float64", "float32"))
+        if a and b:
+            rel = np.abs(np.asarray(b) - np.asarray(a)) / np.abs(np.asarray(a))
+            tables.append(table(
+                "float32", "float32 against float64",
+                "The relative difference in E_t of the same runs in float32 and float64.",
+                [("runs", "runs", "d"), ("median", "median", ".1e"),
+                 ("largest", "largest", ".1e")],
+                [dict(runs=len(a), median=float(np.median(rel)), largest=float(rel.max()))],
+                key=("runs",),
+            ))  # fmt: skip
+    return dict(
+        benchmark="sweep",
+        settings=dict(batches=batches, horizon=args.horizon, dtypes=dtypes, plants=plants,
+                      single=args.single, pinocchio=args.pinocchio,
+                      config=os.path.relpath(args.config, ROOT)),
+        machine=one_line(describe_in_subprocess()),
+        summary=f"workload: {workload}",
+        tables=tables,
+        notes=[],
+    )  # fmt: skip
 
 
 def main() -> None:
@@ -436,56 +516,18 @@ def main() -> None:
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     parser.add_argument("--batch", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--dtype", help=argparse.SUPPRESS)
+    parser.add_argument("--json", metavar="PATH", help="also write the result as JSON to PATH")
     args = parser.parse_args()
+    sys.path.insert(0, HERE)
     if args.worker:
-        sys.path.insert(0, HERE)
         result = (worker_vmap if args.worker == "vmap" else worker_single)(args)
         print("RESULT " + json.dumps(result))
         return
+    # The driver never starts a JAX backend of its own: on a GPU it would hold the
+    # device's memory while the workers run.
+    from _tables import finish
 
-    import jax
-
-    jax.config.update("jax_enable_x64", True)
-    sys.path.insert(0, HERE)
-    from _common import machine
-
-    batches = [int(b) for b in args.batches.split(",")]
-    dtypes = args.dtypes.split(",")
-    steps = round(args.horizon / 0.01)
-    print(f"machine: {machine()}")
-    print(f"workload: runs of {os.path.relpath(args.config, ROOT)} (controllers interleaved; "
-          f"onset moved to {args.horizon / 2:g} s), {args.horizon:g} s each = {steps} RK4 "
-          f"steps of 0.01 s; metrics only (record=False)\n")  # fmt: skip
-    print("| dtype | how | runs | compile s | run s | variant-steps/s | µs per variant-step "
-          "| peak RSS MiB |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
-    e_t, pin_result = {}, None
-    for dtype in dtypes:
-        for dynamics in args.dynamics.split(","):
-            for batch in batches:
-                r = _spawn("vmap", args, batch=batch, dtype=dtype, dynamics=dynamics)
-                e_t.setdefault((dtype, batch), r["e_t"])
-                print(_row(dtype, f"vmap, batch {batch}, {dynamics}", r), flush=True)
-        r = _spawn("single", args, dtype=dtype)
-        print(_row(dtype, "one at a time: jit(simulate) in a loop", r), flush=True)
-        if "pinocchio" in r:
-            pin_result = r["pinocchio"]
-            print(_row("float64", "Pinocchio + NumPy loop", pin_result), flush=True)
-    if pin_result:
-        diff = pin_result["relative_difference"]
-        worst = max(diff, key=diff.get)
-        print(f"\nPinocchio + NumPy against jaxarm (float64, cases {pin_result['controllers']}, "
-              f"{args.horizon:g} s): largest relative difference of the metrics "
-              f"{diff[worst]:.1e} ({worst}); E_t {diff['e_t']:.1e}, "
-              f"E_f {diff['e_f']:.1e}")  # fmt: skip
-    if "float32" in dtypes and "float64" in dtypes:
-        batch = max(batches)
-        a, b = (e_t.get((d, batch)) for d in ("float64", "float32"))
-        if a and b:
-            import numpy as np
-
-            rel = np.abs(np.asarray(b) - np.asarray(a)) / np.abs(np.asarray(a))
-            print(f"float32 against float64 (same {len(a)} runs): E_t relative difference "
-                  f"median {np.median(rel):.1e}, largest {rel.max():.1e}")  # fmt: skip
+    finish(measure(args), args)
 
 
 if __name__ == "__main__":
