@@ -8,6 +8,9 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+# 00_explore runs cell by cell in tests/test_explore_notebook.py, which also drives its
+# sliders; a kernel run of it here would repeat that compile.
+KERNEL_RUNS = [p for p in NOTEBOOKS if not p.stem.startswith("00")]
 
 
 def test_notebooks_are_committed_without_outputs():
@@ -18,7 +21,7 @@ def test_notebooks_are_committed_without_outputs():
                 assert not cell.outputs and cell.execution_count is None, f"{path.name} has outputs"
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+@pytest.mark.parametrize("path", KERNEL_RUNS, ids=[p.stem for p in KERNEL_RUNS])
 def test_notebook_runs_in_short_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JAXARM_SMOKE", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
