@@ -95,7 +95,7 @@ def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
         (["sweep", str(tmp_path), "--out", str(tmp_path / "o")], "sweep", "is a folder"),
         (["export-urdf", str(tmp_path / "no" / "a.urdf")], "export-urdf", "No such file"),
         (["sweep", SMOKE, "--variants", "1000000000", "--out", str(tmp_path / "o")], "sweep",
-         "lower --variants"),
+         "--variants is too large"),
         (["reproduce", "--horizon", "1e9", "--out", str(tmp_path / "o")], "reproduce",
          "lower the horizon"),
         (["reproduce", "--step", "1e-7", "--out", str(tmp_path / "o")], "reproduce",
@@ -153,7 +153,7 @@ def test_foreign_bad_and_overlapping_chunks_are_set_aside_or_refused(tmp_path, c
     ]
     assert done.tolist() == [True] * 4 + [False] * 4
     # the same runs in two files: an error naming both, before any run
-    ja.io.write_chunk(chunks, np.arange(2, 6), ja.Metrics(*(np.zeros(4),) * 10), identity)
+    ja.io.write_chunk(chunks, np.arange(2, 6), zeros, identity)
     with pytest.raises(ValueError, match="hold the same runs"):
         ja.io.open_folder(folder, manifest, runs=8)
     os.remove(os.path.join(chunks, "runs-00000002-00000005.npz"))

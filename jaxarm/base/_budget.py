@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 
+from ._errors import InputError
+
 FRACTION = 0.8  # of the physical memory a request may take
 _FLOAT = 8  # bytes: estimates assume float64, the worst case
 REFERENCE_FLOATS = 1 + 3 + 3 * 6  # per sample: t, p_d, θ_d, θ̇_d, θ̈_d
@@ -25,14 +27,16 @@ def _gib(n: float) -> str:
     return f"{n / 2**30:.3g} GiB"
 
 
-def check_fits(need: float, what: str, knobs: str) -> None:
-    """Raises ValueError if `need` bytes exceed the budget, saying how to lower it."""
+def check_fits(need: float, what: str, knobs: str, parameter: str | None = None) -> None:
+    """Raises ValueError if `need` bytes exceed the budget, saying how to lower it; an
+    `InputError` of `parameter` when that one parameter is what to lower."""
     budget = FRACTION * physical_memory()
     if need > budget:
-        raise ValueError(
-            f"{what} needs at least {_gib(need)}, more than this machine's {_gib(budget)} "
-            f"budget ({FRACTION:.0%} of its memory); lower {knobs}"
-        )
+        why = (f"{what} needs at least {_gib(need)}, more than this machine's "
+               f"{_gib(budget)} budget ({FRACTION:.0%} of its memory)")  # fmt: skip
+        if parameter is not None:
+            raise InputError(parameter, f"is too large: {why}; lower it")
+        raise ValueError(f"{why}; lower {knobs}")
 
 
 def check_reference(config) -> None:
@@ -67,4 +71,4 @@ def check_sweep(variants: int, runs: int, params: int) -> None:
         ValueError: naming the number of variants.
     """
     need = variants * max(params, 1) * _FLOAT * 2 + runs * (8 + 1 + 10 * _FLOAT + params * _FLOAT)
-    check_fits(need, f"a sweep of {variants} variants ({runs} runs)", "the number of variants")
+    check_fits(need, f"a sweep of {variants} variants ({runs} runs)", "", parameter="variants")

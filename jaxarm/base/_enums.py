@@ -21,6 +21,14 @@ class Dynamics(enum.StrEnum):
     AUTODIFF = "autodiff"  # the slower oracle (`jaxarm.oracle.plant_terms`)
 
 
+class Integrator(enum.StrEnum):
+    """How the closed loop is integrated in time."""
+
+    RK4 = "rk4"  # classical Runge-Kutta at the fixed `SimConfig.step`
+    BOSH3 = "bosh3"  # Bogacki-Shampine 3(2), step size set per variant by accuracy
+    DOPRI5 = "dopri5"  # Dormand-Prince 5(4), step size set per variant by accuracy
+
+
 class TimeLaw(enum.StrEnum):
     """How the path's arc length is traversed in time."""
 

@@ -16,7 +16,7 @@ from ..variants._variants import Variants, run_values
 from ._store import write_csv, write_text
 
 SUMMARY_COLUMNS = ("controller", "name", "metric", "unit", "variants", "diverged",
-                   "median", "p95", "worst")  # fmt: skip
+                   "integration_limit", "median", "p95", "worst")  # fmt: skip
 
 
 def markdown_table(header, rows) -> list[str]:
@@ -54,12 +54,14 @@ def results_table(variants: Variants, metrics: dict[str, np.ndarray]) -> dict[st
     for column, field, _ in METRIC_COLUMNS:
         table[column] = np.where(blown, np.nan, metrics[field])
     table["diverged"] = metrics["diverged"] | blown
+    table["integration_limit"] = np.asarray(metrics["integration_limit"], bool)
     return table
 
 
 def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
     """Per controller and metric: median, 95th percentile and worst over the runs
-    that did not diverge, and how many diverged (never averaged in).
+    that neither diverged nor hit the integration limit, and how many did each (never
+    averaged in).
 
     Args:
         table: from `results_table` (or read back from variants.csv).
@@ -72,8 +74,9 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
     for c in controllers:
         mine = table["controller"] == c
         diverged = np.asarray(table["diverged"], bool)[mine]
+        limited = np.asarray(table.get("integration_limit", np.zeros_like(mine)), bool)[mine]
         for column, _, unit in METRIC_COLUMNS:
-            x = np.asarray(table[column], float)[mine][~diverged]
+            x = np.asarray(table[column], float)[mine][~diverged & ~limited]
             stats = (
                 (float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x)))
                 if len(x)
@@ -82,6 +85,7 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
             out.append(
                 dict(controller=int(c), name=CASE_NAMES[int(c)], metric=column, unit=unit,
                      variants=int(mine.sum()), diverged=int(diverged.sum()),
+                     integration_limit=int(limited.sum()),
                      median=stats[0], p95=stats[1], worst=stats[2])
             )  # fmt: skip
     return out
@@ -111,10 +115,11 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         f"controllers, seed {variants.seed}",
         "",
         f"{sim.horizon:g} s simulated (path over {sim.path_duration or sim.horizon:g} s), "
-        f"RK4 step {sim.step:g} s, metrics sampled every {sim.record_interval:g} s; "
-        f"diverged: NaN/inf or a position error above {sim.divergence_bound:g} m. "
-        f"Varied: {varied}.",
-        "Statistics are over the runs that did not diverge; diverged runs are only counted.",
+        f"{_integration(sim)}, metrics sampled every {sim.record_interval:g} s; "
+        f"diverged: NaN/inf or a position error above {sim.divergence_bound:g} m; "
+        "integration limit: the step budget ran out (the integrator's failure, not the "
+        f"system's). Varied: {varied}.",
+        "Statistics are over the runs that did neither; those are only counted.",
     ]
     if variants.gains is not None:
         tuned = [c for c in config.controllers if c in SAME_CONTROLLER[variants.gains.controller]]
@@ -127,7 +132,8 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         lines += [
             "",
             f"## case {c}: {CASE_NAMES[c]} ({rows[0]['variants']} variants, "
-            f"{rows[0]['diverged']} diverged)",
+            f"{rows[0]['diverged']} diverged, {rows[0]['integration_limit']} at the "
+            "integration limit)",
             "",
         ]
         lines += markdown_table(
@@ -136,3 +142,11 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
              for r in rows),
         )  # fmt: skip
     return write_text(path, "\n".join(lines) + "\n")
+
+
+def _integration(sim) -> str:
+    """How the runs were integrated, in words."""
+    if not sim.adaptive:
+        return f"RK4 at {sim.step:g} s"
+    return (f"{sim.integrator} with rtol {sim.rtol:g}, atol {sim.atol:g}, at most "
+            f"{sim.max_evaluations} evaluations per record interval")  # fmt: skip

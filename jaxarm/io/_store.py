@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterable, Iterator
 import numpy as np
 
 from ..base._errors import InputError
-from ..sim._metrics import Metrics
+from ..sim._metrics import FLAGS, Metrics
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +90,7 @@ def read_variants_csv(path: str) -> dict[str, np.ndarray]:
         col = [r[j] for r in body]
         if name in ("variant", "controller"):
             out[name] = np.asarray(col, np.int64)
-        elif name == "diverged":
+        elif name in FLAGS:
             out[name] = np.asarray(col, np.int64).astype(bool)
         else:
             out[name] = np.asarray(col, np.float64)
@@ -281,7 +281,7 @@ def load_chunks(chunk_dir: str, runs: int) -> dict[str, np.ndarray]:
     owner, files = _owners(chunk_dir, runs)
     if (owner < 0).any():
         raise ValueError(f"{int((owner < 0).sum())} runs are missing from {chunk_dir}")
-    out = {f: np.zeros(runs, bool if f == "diverged" else np.float64) for f in Metrics._fields}
+    out = {f: np.zeros(runs, bool if f in FLAGS else np.float64) for f in Metrics._fields}
     for path in files:
         with np.load(path) as data:
             for field in Metrics._fields:
@@ -305,5 +305,7 @@ def check_output_folder(out_dir: str) -> str:
             f.write(b"")
         os.remove(probe)
     except OSError as err:
-        raise InputError("out_dir", f"{out_dir} cannot be written: {err.strerror or err}") from None
+        raise InputError(
+            "out_dir", f"{out_dir}: cannot write there ({err.strerror or err})"
+        ) from None
     return out_dir

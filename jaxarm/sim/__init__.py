@@ -20,6 +20,7 @@ from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
 from ._path import Desired as Desired
 from ._path import Path as Path
 from ._path import Reference as Reference
+from ._path import desired_at as desired_at
 from ._path import desired_motion as desired_motion
 from ._path import ik_tolerance as ik_tolerance
 from ._path import initial_configuration as initial_configuration
@@ -31,13 +32,13 @@ from ._progress import ProgressChannel as ProgressChannel
 from ._progress import progress_channel as progress_channel
 
 __all__ = [
-    "PROGRESS_EVERY",
     "Desired",
     "METRIC_COLUMNS",
     "Metrics",
     "PAPER_INITIAL_GUESS_DEG",
     "PAPER_INITIAL_POSITION",
     "PAPER_ORIENTATION",
+    "PROGRESS_EVERY",
     "Path",
     "Progress",
     "ProgressChannel",
@@ -45,6 +46,7 @@ __all__ = [
     "Reference",
     "Rollout",
     "SimConfig",
+    "desired_at",
     "desired_motion",
     "ik_tolerance",
     "initial_configuration",

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 from ..base._budget import check_records
 from ..base._carry import zeros_like_carry
 from ..base._dtypes import check_dtypes
+from ..base._enums import Integrator
 from ..control._cases import Case
 from ..control._laws import adaptive_rates, control_torque, surface
 from ..control._state import LoopState
@@ -26,10 +27,17 @@ from ..physics._arm import Arm
 from ..physics._kinematics import inverse_kinematics, pose_matrix
 from ..physics._terms import PlantTerms, acceleration, plant_for
 from . import _metrics as _metrics
+from ._adaptive import (
+    BOGACKI_SHAMPINE,
+    DORMAND_PRINCE,
+    StepControl,
+    integrate_interval,
+    start_solver,
+)
 from ._config import SimConfig
 from ._integrate import rk4_step
 from ._metrics import Metrics, Records
-from ._path import Reference
+from ._path import Reference, desired_at
 from ._progress import ProgressChannel, progress_channel, report_progress
 
 PROGRESS_EVERY = 100  # records between two progress reports
@@ -152,79 +160,136 @@ def simulate(
         `Rollout`.
     """
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
-    dtype = arm.dtype
-    h = jnp.asarray(config.step, dtype)
-    smoothing = config.active_smoothing
-    onset = case.disturbance.onset
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
     plant, model = _plant_and_model(arm, model_arm, config)
     rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
-
-    r, sub = config.num_records, config.substeps
-    last = 2 * sub * r  # grid index of the last record, t = horizon
-
-    def grid(x, offset):
-        """Samples at t_j + offset·h/2 for every step j, shaped (r + 1, sub): the last
-        row repeats the sample at the horizon, for the last record's row (below)."""
-        picked = x[offset : offset + 2 * r * sub : 2].reshape((r, sub) + x.shape[1:])
-        return jnp.concatenate([picked, jnp.broadcast_to(x[last], (1, sub) + x.shape[1:])])
-
-    # RK4 inputs per step, (start, middle, end), each (t, (θ_d, θ̇_d, θ̈_d)), and the step
-    # length. The last record starts no step, but it takes a row of its own, of
-    # zero-length steps, so that its signals come from the same scan body as every
-    # other record's: one copy of the loop dynamics in the compiled graph, not two
-    # (the forward and gradient compile in about half the time; the row costs
-    # `sub` evaluations of a wasted step, 1/r of the run).
-    stages = tuple(
-        (
-            grid(reference.time, o),
-            (grid(reference.q, o), grid(reference.qd, o), grid(reference.qdd, o)),
-        )
-        for o in (0, 1, 2)
+    r = config.num_records
+    advance, rows, solver0 = (_adaptive if config.adaptive else _fixed_step)(
+        rhs, case, reference, config, state0
     )
-    steps = jnp.concatenate([jnp.full((r,), h), jnp.zeros((1,), dtype)])
-
-    def sample(acc, state, sig_k, k):
-        """Metrics and the record at grid index k (a record instant), whose signals
-        `sig_k` are those of the first RK4 stage from it (no extra evaluation)."""
-        t = reference.time[k]
-        error = sig_k.position - reference.position[k]
-        acc = _metrics.accumulate(
-            acc, smoothing, config.settle_tolerance, onset, t, error,
-            sig_k.f_ext - state.force, sig_k.tau,
-        )  # fmt: skip
-        record = Records(
-            t, sig_k.position, reference.position[k], sig_k.f_ext, state.force, sig_k.tau,
-            sig_k.surface, state.delta,
-        )  # fmt: skip
-        return acc, record
+    sample = functools.partial(_sample, case, reference, config)
 
     @jax.checkpoint
     def outer(carry, row):
-        """Record k's instant and the steps to the next: the record comes first,
-        from the signals of the first step's first stage."""
-        state, acc, k = carry
+        """Record k's instant, then the integration to the next one: the record comes
+        first, from the signals of the first evaluation at its instant."""
+        state, acc, k, solver = carry
+        next_state, signals, solver, effort = advance(state, row, solver)
+        acc = _metrics.count_steps(sample(acc, state, signals, k), *effort)
+        acc = _metrics.watch_speed(acc, state.qd)
+        k = k + 2 * config.substeps
+        if progress is not None:
+            last = 2 * config.substeps * r
+            jax.lax.cond(
+                ((k // (2 * config.substeps)) % PROGRESS_EVERY == 0) & (k <= last),
+                lambda: report_progress(progress, reference.time[jnp.minimum(k, last)]),
+                lambda: None,
+            )
+        record = _record(reference, state, signals, k - 2 * config.substeps)
+        return (next_state, acc, k, solver), record if config.record else None
+
+    acc0 = _metrics.start(zeros_like_carry(state0.q[0]))
+    with jax.named_scope("closed_loop_scan"):
+        (_, acc, _, _), records = jax.lax.scan(outer, (state0, acc0, 0, solver0), rows)
+    onset = case.disturbance.onset
+    metrics = _metrics.finish(acc, config.divergence_bound, onset, r + 1, config.speed_bound)
+    return Rollout(records, metrics)
+
+
+def _sample(case: Case, reference: Reference, config: SimConfig, acc, state, signals, k):
+    """The metrics with the record at grid index k (a record instant) added."""
+    error = signals.position - reference.position[k]
+    return _metrics.accumulate(
+        acc, config.active_smoothing, config.settle_tolerance, case.disturbance.onset,
+        reference.time[k], error, signals.f_ext - state.force, signals.tau,
+    )  # fmt: skip
+
+
+def _record(reference: Reference, state: LoopState, signals: Signals, k) -> Records:
+    return Records(
+        reference.time[k], signals.position, reference.position[k], signals.f_ext,
+        state.force, signals.tau, signals.surface, state.delta,
+    )  # fmt: skip
+
+
+def _record_grid(reference: Reference, config: SimConfig, x, offset):
+    """Samples of x at t_j + offset·h/2 for every step j, shaped (r + 1, sub): the last
+    row repeats the sample at the horizon, for the last record's row (see `_fixed_step`)."""
+    r, sub = config.num_records, config.substeps
+    last = 2 * sub * r
+    picked = x[offset : offset + 2 * r * sub : 2].reshape((r, sub) + x.shape[1:])
+    return jnp.concatenate([picked, jnp.broadcast_to(x[last], (1, sub) + x.shape[1:])])
+
+
+def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0):
+    """RK4 at `config.step`: (advance, the outer scan's rows, the integrator's carry).
+
+    Each row holds the RK4 inputs of one record interval's steps, (start, middle, end),
+    each (t, (θ_d, θ̇_d, θ̈_d)), and the step length. The last record starts no step,
+    but it takes a row of its own, of zero-length steps, so that its signals come from
+    the same scan body as every other record's: one copy of the loop dynamics in the
+    compiled graph, not two (the forward and gradient compile in about half the time;
+    the row costs `substeps` evaluations of a wasted step, 1/r of the run).
+    """
+    dtype = reference.q.dtype
+    r, sub = config.num_records, config.substeps
+    stages = tuple(
+        (
+            _record_grid(reference, config, reference.time, o),
+            tuple(_record_grid(reference, config, x, o)
+                  for x in (reference.q, reference.qd, reference.qdd)),
+        )
+        for o in (0, 1, 2)
+    )  # fmt: skip
+    steps = jnp.concatenate(
+        [jnp.full((r,), jnp.asarray(config.step, dtype)), jnp.zeros((1,), dtype)]
+    )
+
+    def advance(state, row, solver):
         u, step = row
         next_state, signals = jax.lax.scan(
             lambda x, u_j: rk4_step(rhs, x, step, u_j, has_aux=True), state, u
         )
-        acc, record = sample(acc, state, jax.tree.map(lambda a: a[0], signals), k)
-        k = k + 2 * sub
-        if progress is not None:
-            jax.lax.cond(
-                ((k // (2 * sub)) % PROGRESS_EVERY == 0) & (k <= last),
-                lambda: report_progress(progress, reference.time[jnp.minimum(k, last)]),
-                lambda: None,
-            )
-        return (next_state, acc, k), record if config.record else None
+        effort = (jnp.where(step > 0, 4 * sub, 0), jnp.array(False))
+        return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
-    with jax.named_scope("closed_loop_scan"):
-        (_, acc, _), records = jax.lax.scan(
-            outer, (state0, _metrics.start(zeros_like_carry(state0.q[0])), 0), (stages, steps)
-        )
-    return Rollout(records, _metrics.finish(acc, config.divergence_bound, onset, r + 1))
+    return advance, (stages, steps), ()
+
+
+_TABLEAUS = {Integrator.BOSH3: BOGACKI_SHAMPINE, Integrator.DOPRI5: DORMAND_PRINCE}
+
+
+def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
+    """An embedded pair, its step set per variant by accuracy between two records:
+    (advance, the outer scan's rows, the integrator's carry).
+
+    The loop is evaluated off the reference's sample grid at interpolated θ_d, θ̇_d,
+    θ̈_d (`desired_at`); the record instants are sample points. A step that would cross
+    the disturbance's onset ends on it.
+    """
+    r, sub = config.num_records, config.substeps
+    spacing = config.step / 2
+    control = StepControl(config.rtol, config.atol, config.max_evaluations)
+    tableau = _TABLEAUS[config.integrator]
+    f = lambda t, x: rhs((t, desired_at(reference, t, spacing)), x)
+    index = 2 * sub * jnp.arange(r + 1)
+    t_end = jnp.concatenate([reference.time[index[1:]], reference.time[index[-1:]]])
+
+    zero = 0 * state0.q  # batched like the state (see _carry)
+    nothing = Signals(zero, zero, zero[:3], zero[:3])  # evaluated in the first interval
+    solver0 = start_solver(state0, nothing, zero[0] + config.step, len(tableau.c))
+
+    def advance(state, row, solver):
+        k, t1 = row
+        out = integrate_interval(
+            f, state, solver, reference.time[k], t1, case.disturbance.onset, tableau,
+            control, config.differentiable,
+        )  # fmt: skip
+        return out.x, out.signals, out.solver, (out.evaluations, out.limit)
+
+    return advance, (index, t_end), solver0
 
 
 simulate_jit = jax.jit(simulate, static_argnames="config")

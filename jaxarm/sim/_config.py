@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ..base._enums import Dynamics, TimeLaw, parse
+from ..base._enums import Dynamics, Integrator, TimeLaw, parse
 from ..base._smooth import Smoothing
 
 PAPER_DURATION = 1000.0  # s to traverse the path ABCDEFGHI (Section 4)
@@ -17,14 +17,20 @@ class SimConfig:
 
     Attributes:
         horizon: simulated time, s (paper: 1000).
-        step: fixed RK4 step, s. The laws are continuous-time and K_r = 30 on the
-            light wrist is stiff; 0.01 s is stable and converged (see README).
+        step: the RK4 step, s; for the adaptive integrators the first step tried and
+            the spacing (step / 2) of the reference's samples, between which θ_d,
+            θ̇_d, θ̈_d are interpolated (quintic Hermite). The laws are continuous-time
+            and K_r = 30 on the light wrist is stiff: RK4 at 0.01 s is stable and
+            converged for the paper's arm, not for every variant of a sweep.
         record_interval: sampling time of the records and metrics, s (paper: 0.05).
         time_law: "quintic" (C², at rest at both ends) or "linear".
         path_duration: time to traverse the path, s (default 1000, the paper's), so a
             shorter horizon runs the first part of the paper's scenario; None: the
             horizon (the whole path, faster).
         divergence_bound: a total position error above this (m) marks the run diverged.
+        speed_bound: a joint speed above this (rad/s) at a record marks the run
+            diverged too: the state has left any physical range (the paper's joints turn
+            at a fraction of a rad/s), whether or not the tool has moved far yet.
         settle_tolerance: error (m) that defines the settling time after the onset.
         smooth: for gradient-based tuning: tanh everywhere in sat, a sigmoid edge on
             the dead zone of (31), a smoothed sig(x)^α in the surfaces and |s| in its
@@ -35,6 +41,18 @@ class SimConfig:
         dynamics: "recursive" (default: spatial recursions, `jaxarm.plant_terms`) or
             "autodiff" (the slower oracle, `jaxarm.oracle.plant_terms`); the same
             plant, for side-by-side checks and benchmarks.
+        integrator: "rk4" (fixed step), or "bosh3" / "dopri5", embedded pairs whose
+            step each variant sets by accuracy (`rtol`, `atol`), stepping onto the
+            disturbance's onset.
+        rtol, atol: the adaptive integrators' tolerances on every state component.
+        max_evaluations: the adaptive integrators' budget of evaluations of the loop
+            per record interval (256: bosh3 takes 3 per step, dopri5 6); a variant that
+            runs out stops there and is flagged (`Metrics.integration_limit`), it never
+            hangs.
+        differentiable: adaptive integrators only: run each interval's evaluations as a
+            bounded scan of `max_evaluations` (reverse-mode autodiff goes through it, at
+            that many evaluations' cost: lower the budget for gradients) instead of a
+            while loop (forward mode only).
     """
 
     horizon: float = 1000.0
@@ -43,15 +61,31 @@ class SimConfig:
     time_law: TimeLaw = TimeLaw.QUINTIC
     path_duration: float | None = PAPER_DURATION
     divergence_bound: float = 1.0
+    speed_bound: float = 100.0
     settle_tolerance: float = 0.005
     smooth: bool = False
     smoothing: Smoothing = Smoothing()
     record: bool = True
     dynamics: Dynamics = Dynamics.RECURSIVE
+    integrator: Integrator = Integrator.RK4
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    max_evaluations: int = 256
+    differentiable: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "dynamics", parse(Dynamics, self.dynamics, "SimConfig.dynamics"))
-        for name in ("horizon", "step", "record_interval", "divergence_bound", "settle_tolerance"):
+        object.__setattr__(
+            self, "integrator", parse(Integrator, self.integrator, "SimConfig.integrator")
+        )
+        budget = self.max_evaluations
+        if isinstance(budget, bool) or not (isinstance(budget, int) and budget >= 1):
+            raise ValueError(
+                f"SimConfig.max_evaluations must be a positive integer, got {budget!r}"
+            )
+        names = ("horizon", "step", "record_interval", "divergence_bound", "speed_bound",
+                 "settle_tolerance", "rtol", "atol")  # fmt: skip
+        for name in names:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"SimConfig.{name} must be a positive number, got {value!r}")
@@ -77,6 +111,10 @@ class SimConfig:
     @property
     def substeps(self) -> int:
         return round(self.record_interval / self.step)
+
+    @property
+    def adaptive(self) -> bool:
+        return self.integrator is not Integrator.RK4
 
     @property
     def num_records(self) -> int:

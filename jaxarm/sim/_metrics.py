@@ -52,6 +52,12 @@ class Metrics(NamedTuple):
         torque_variation: Σ_k ‖τ_k - τ_{k-1}‖₁ over the records (chattering), N m.
         diverged: bool, NaN or inf anywhere, or a total error above
             `SimConfig.divergence_bound`.
+        evaluations: evaluations of the loop dynamics (RK4: 4 a step; the adaptive
+            pairs: 3 or 6 a step, rejected steps included), the run's cost.
+        integration_limit: bool, an adaptive integrator ran out of its step budget
+            (`SimConfig.max_substeps`) in some record interval: the run was not
+            integrated to the accuracy asked, and its other figures are not to be
+            trusted (the system's divergence and the integrator's are told apart).
     """
 
     e_x: jax.Array
@@ -64,9 +70,11 @@ class Metrics(NamedTuple):
     peak_torque: jax.Array
     torque_variation: jax.Array
     diverged: jax.Array
+    evaluations: jax.Array
+    integration_limit: jax.Array
 
 
-# The reported columns: (table column, `Metrics` field, unit); every field but diverged.
+# The reported columns: (table column, `Metrics` field, unit); every field but the flags.
 METRIC_COLUMNS = (
     ("E_x", "e_x", "m"),
     ("E_y", "e_y", "m"),
@@ -77,7 +85,9 @@ METRIC_COLUMNS = (
     ("settling_time", "settling_time", "s"),
     ("peak_torque", "peak_torque", "N m"),
     ("torque_variation", "torque_variation", "N m"),
+    ("evaluations", "evaluations", ""),
 )
+FLAGS = ("diverged", "integration_limit")  # the bool fields of `Metrics`
 UNITS = {column: unit for column, _, unit in METRIC_COLUMNS}
 
 
@@ -96,6 +106,9 @@ class Accumulator(NamedTuple):
         last_tau: (6,) τ at the previous record, N m.
         finite: bool, no NaN or inf so far.
         first: bool, no record yet (TV(τ) starts at the first record's τ).
+        steps: evaluations of the loop dynamics so far.
+        max_speed: largest joint speed |q̇_i| at the records so far, rad/s.
+        limit: bool, the step budget ran out in some interval so far.
     """
 
     sq_error: jax.Array
@@ -108,6 +121,9 @@ class Accumulator(NamedTuple):
     last_tau: jax.Array
     finite: jax.Array
     first: jax.Array
+    steps: jax.Array
+    limit: jax.Array
+    max_speed: jax.Array
 
 
 def start(zero: jax.Array) -> Accumulator:
@@ -116,7 +132,7 @@ def start(zero: jax.Array) -> Accumulator:
     true = jnp.isfinite(zero) | True  # True, batched like zero
     return Accumulator(
         jnp.zeros(3, zero.dtype) + zero, zero, zero, zero, zero, zero, zero,
-        jnp.zeros(6, zero.dtype) + zero, true, true,
+        jnp.zeros(6, zero.dtype) + zero, true, true, zero, ~true, zero,
     )  # fmt: skip
 
 
@@ -166,13 +182,30 @@ def accumulate(
         last_tau=tau,
         finite=acc.finite & jnp.all(jnp.isfinite(error)) & jnp.all(jnp.isfinite(tau)),
         first=jnp.array(False),
+        steps=acc.steps,
+        limit=acc.limit,
+        max_speed=acc.max_speed,
     )
 
 
-def finish(acc: Accumulator, divergence_bound: float, onset, count: int) -> Metrics:
+def count_steps(acc: Accumulator, steps, limit) -> Accumulator:
+    """Adds one record interval's integration effort: its steps, and whether the step
+    budget ran out."""
+    return acc._replace(steps=acc.steps + steps, limit=acc.limit | limit)
+
+
+def watch_speed(acc: Accumulator, qd) -> Accumulator:
+    """Adds the joint speeds (6,) q̇ at a record (NaN counts as infinitely fast)."""
+    fastest = jnp.max(jnp.where(jnp.isnan(qd), jnp.inf, jnp.abs(qd)))
+    return acc._replace(max_speed=jnp.maximum(acc.max_speed, fastest))
+
+
+def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_bound=None):
     """The metrics of `count` accumulated records."""
     rms = safe_sqrt(acc.sq_error / count)
     diverged = ~acc.finite | ~(acc.max_error <= divergence_bound)
+    if speed_bound is not None:
+        diverged = diverged | ~(acc.max_speed <= speed_bound)
     return Metrics(
         e_x=rms[0],
         e_y=rms[1],
@@ -184,4 +217,6 @@ def finish(acc: Accumulator, divergence_bound: float, onset, count: int) -> Metr
         peak_torque=acc.peak_torque,
         torque_variation=acc.variation,
         diverged=diverged,
+        evaluations=acc.steps,
+        integration_limit=acc.limit,
     )

@@ -43,8 +43,14 @@ SIM_KEYS = (
     "time_law",
     "path_duration",
     "divergence_bound",
+    "speed_bound",
     "settle_tolerance",
+    "integrator",
+    "rtol",
+    "atol",
+    "max_evaluations",
 )
+SIM_TEXT_KEYS = ("time_law", "integrator")
 SIM_DEFAULTS = dict(
     horizon=100.0, path_duration=PAPER_DURATION
 )  # the first 100 s of the paper's run
@@ -169,7 +175,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     sim = data.get("sim", {})
     _unknown("sim.", sim, SIM_KEYS)
     for key, value in sim.items():
-        if key != "time_law" and not _is_number(value):
+        if key not in SIM_TEXT_KEYS and not _is_number(value):
             raise ValueError(f"sim.{key} must be a number, got {value!r}")
     sim_config = SimConfig(**{**SIM_DEFAULTS, **sim, "record": False})
     check_reference(sim_config)

@@ -1,0 +1,158 @@
+"""The adaptive integrators against converged fixed-step RK4, their flags, the reference's
+interpolation between samples, and the gradient through them."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import tree_allclose
+
+import jaxarm as ja
+
+FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f", "max_error_after_onset", "peak_torque")
+
+
+def run(arm, cases, config, plant=None):
+    reference = ja.make_reference(arm, config)
+    plant = arm if plant is None else plant
+    model = None if plant is arm else arm
+    return ja.simulate_batch(plant, cases, reference, config, model_arm=model).metrics
+
+
+def assert_metrics_close(actual, expected, rtol):
+    for field in FIELDS:
+        np.testing.assert_allclose(
+            getattr(actual, field), getattr(expected, field), rtol=rtol, err_msg=field
+        )
+
+
+def test_the_reference_is_interpolated_to_its_order_between_samples(arm):
+    coarse = ja.SimConfig(horizon=2.0, step=0.01, path_duration=20.0)
+    fine = ja.SimConfig(horizon=2.0, step=0.0025, path_duration=20.0)
+    ref, ref_fine = ja.make_reference(arm, coarse), ja.make_reference(arm, fine)
+    # at its own samples the interpolant is the reference
+    for i in (0, 7, 200, 399):
+        q, qd, qdd = ja.sim.desired_at(ref, ref.time[i], 0.005)
+        np.testing.assert_allclose(q, ref.q[i], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(qdd, ref.qdd[i], rtol=0, atol=1e-9)
+    # between them it matches the IK of a four times finer reference
+    for j in (1, 2, 3, 61, 799):
+        q, qd, qdd = ja.sim.desired_at(ref, ref_fine.time[j], 0.005)
+        np.testing.assert_allclose(q, ref_fine.q[j], atol=1e-11)
+        np.testing.assert_allclose(qd, ref_fine.qd[j], atol=1e-9)
+        np.testing.assert_allclose(qdd, ref_fine.qdd[j], atol=1e-6)
+
+
+def test_a_thin_wrist_is_no_divergence_under_an_adaptive_step(arm):
+    """The plant's links 0.19 m thick (the controller's model 0.2 m): RK4 at 0.01 s
+    diverges, which is the integrator's doing; at 0.0025 s and under either adaptive
+    pair the run converges to the same figures."""
+    thin = ja.paper_arm(link_diameter=0.19)
+    cases = ja.stack([ja.paper_case(4)])
+    base = dict(horizon=20.0, record=False)
+    coarse = run(arm, cases, ja.SimConfig(**base), plant=thin)
+    assert bool(coarse.diverged[0])
+    converged = run(arm, cases, ja.SimConfig(**base, step=0.0025), plant=thin)
+    assert not bool(converged.diverged[0])
+    for integrator in ("bosh3", "dopri5"):
+        adaptive = run(arm, cases, ja.SimConfig(**base, integrator=integrator), plant=thin)
+        assert not bool(adaptive.diverged[0]) and not bool(adaptive.integration_limit[0])
+        assert_metrics_close(adaptive, converged, rtol=1e-4)
+
+
+def test_the_onset_is_stepped_onto_on_and_off_the_record_grid(arm):
+    """The disturbance switches on between two records and on one. The two pairs, each
+    stepping onto the onset and restarting from its right-hand limit, agree closely;
+    RK4 at a quarter of the step, whose step from the onset starts from the left-hand
+    limit (an O(h) error), agrees to 1e-3 (Table 3's tolerance)."""
+
+    def switched_on_at(case, onset):
+        return case._replace(disturbance=case.disturbance._replace(onset=jnp.asarray(onset)))
+
+    cases = ja.stack(
+        [switched_on_at(ja.paper_case(4), 1.02), switched_on_at(ja.paper_case(2), 1.0)]
+    )
+    base = dict(horizon=2.0, record=False)
+    converged = run(arm, cases, ja.SimConfig(**base, step=0.0025))
+    budget = dict(max_evaluations=2048)
+    bosh3 = run(arm, cases, ja.SimConfig(**base, **budget, integrator="bosh3", rtol=1e-7))
+    dopri5 = run(arm, cases, ja.SimConfig(**base, **budget, integrator="dopri5", rtol=1e-9))
+    assert not (bosh3.integration_limit.any() or dopri5.integration_limit.any())
+    assert_metrics_close(bosh3, dopri5, rtol=2e-5)
+    assert_metrics_close(dopri5, converged, rtol=1e-3)
+
+
+def test_a_destabilising_gain_diverges_under_every_integrator(arm):
+    """K_r = -30: positive feedback on s, a genuinely unstable loop. The adaptive pairs
+    follow its blow-up until their steps collapse; the joint speeds by then are far past
+    `speed_bound`, so the run is the system's divergence, whatever the integrator."""
+    case = ja.paper_case(4)
+    unstable = case._replace(gains=case.gains._replace(k_r=jnp.asarray(-30.0)))
+    cases = ja.stack([unstable])
+    for integrator in ("rk4", "bosh3", "dopri5"):
+        m = run(arm, cases, ja.SimConfig(horizon=2.0, record=False, integrator=integrator))
+        assert bool(m.diverged[0]), integrator
+
+
+def test_running_out_of_steps_is_a_flag_of_that_variant_alone(arm):
+    """A stiff K_r needs more evaluations per record interval than the budget allows:
+    that variant is flagged, its batch mate is not, and nothing hangs."""
+    stiff = ja.paper_case(4, k_r=30000.0)
+    cases = ja.stack([ja.paper_case(4), stiff])
+    config = ja.SimConfig(horizon=0.5, record=False, integrator="bosh3")
+    m = run(arm, cases, config)
+    assert m.integration_limit.tolist() == [False, True]
+    assert m.diverged.tolist() == [False, False]  # stiff, not unstable: not the system's
+    assert float(m.evaluations[1]) == 256 * 10  # the whole budget of each of 10 intervals
+    assert float(m.evaluations[0]) < 256 * 10
+
+
+def test_fixed_step_counts_its_evaluations(arm):
+    m = run(arm, ja.stack([ja.paper_case(4)]), ja.SimConfig(horizon=0.5, record=False))
+    assert float(m.evaluations[0]) == 4 * 50 and not bool(m.integration_limit[0])
+
+
+def test_the_gradient_through_the_adaptive_steps_matches_central_differences(arm):
+    config = ja.SimConfig(
+        horizon=0.5, record=False, smooth=True, integrator="dopri5", rtol=1e-9, atol=1e-11,
+        differentiable=True, max_evaluations=2048,
+    )  # fmt: skip
+    reference = ja.make_reference(arm, config)
+    case = ja.paper_case(4)
+
+    def loss(c1, c2):
+        gains = case.gains._replace(c1=case.gains.c1 * c1, c2=case.gains.c2 * c2)
+        m = ja.simulate(arm, case._replace(gains=gains), reference, config).metrics
+        return m.e_t + 1e-3 * m.peak_torque
+
+    # within its budget: a run past it is flagged, and its gradient means nothing
+    assert not bool(ja.simulate(arm, case, reference, config).metrics.integration_limit)
+    value_and_grad = jax.jit(jax.value_and_grad(loss, argnums=(0, 1)))
+    x = (jnp.asarray(1.0), jnp.asarray(1.0))
+    _, grads = value_and_grad(*x)
+    f = jax.jit(loss)
+    for i, eps in enumerate((1e-4, 1e-4)):
+        hi = tuple(v + eps if j == i else v for j, v in enumerate(x))
+        lo = tuple(v - eps if j == i else v for j, v in enumerate(x))
+        central = (f(*hi) - f(*lo)) / (2 * eps)
+        assert float(jnp.abs(grads[i] - central)) <= 1e-4 * float(jnp.abs(central)), (i, grads)
+    assert all(np.isfinite(float(g)) for g in grads)
+
+
+def test_an_adaptive_batch_is_its_runs_one_at_a_time(arm):
+    """Each variant keeps its own steps in a batch: the batch equals its runs alone to
+    rounding (XLA batches the arithmetic differently), far inside the tolerance."""
+    config = ja.SimConfig(horizon=1.0, record=False, integrator="bosh3")
+    cases = [ja.paper_case(4), ja.paper_case(4, k_r=60.0), ja.paper_case(1)]
+    batch = run(arm, ja.stack(cases), config)
+    for i, case in enumerate(cases):
+        alone = run(arm, ja.stack([case]), config)
+        tree_allclose(jax.tree.map(lambda a, i=i: a[i : i + 1], batch), alone, rtol=1e-7)
+
+
+@pytest.mark.parametrize("bad", [dict(integrator="euler"), dict(max_evaluations=0),
+                                 dict(rtol=0.0), dict(atol=-1.0)])  # fmt: skip
+def test_bad_integrator_settings_are_refused_by_name(bad):
+    (name,) = bad
+    with pytest.raises(ValueError, match=f"SimConfig.{name}"):
+        ja.SimConfig(**bad)
