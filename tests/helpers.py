@@ -3,6 +3,11 @@
 import jax
 import numpy as np
 
+# XLA options for the tests whose runs are short and whose time is compiling: LLVM at -O0
+# and the classic emitters about halve the compile. As compiler options and as XLA_FLAGS.
+FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+FAST_COMPILE_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in FAST_COMPILE.items())
+
 
 def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=False) -> None:
     """Asserts two pytrees have the same structure and allclose leaves, naming the leaf."""

@@ -14,13 +14,14 @@ import time
 
 import numpy as np
 import pytest
+from helpers import FAST_COMPILE_FLAGS
 
 import jaxarm as ja
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
 SIZE = ["--variants", "2", "--chunk", "4"]  # 8 runs in 2 chunks
-FLAGS = "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false"
+FLAGS = FAST_COMPILE_FLAGS
 PARAMETERS = ("variant", "controller", "diverged", *ja.sweep.load_sweep_config(SMOKE).params)
 
 

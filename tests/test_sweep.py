@@ -17,10 +17,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import FAST_COMPILE
 
 import jaxarm as ja
 
-FAST = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+FAST = FAST_COMPILE
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 CONFIG = """
@@ -265,10 +266,13 @@ def test_diverged_variants_are_counted_not_averaged(baseline, tmp_path):
         assert row["median"] == row["worst"] == pytest.approx(stable)  # only the stable run
     assert by[(1, "E_t")]["diverged"] == 0
     text = (tmp_path / "summary.md").read_text()
-    assert "case 4: proposed AWNN-NTSMC (2 variants, 1 diverged)" in text
-    assert "case 1: NTSMC (13), exact model (2 variants, 0 diverged)" in text
+    limit = "0 at the integration limit"
+    assert f"case 4: proposed AWNN-NTSMC (2 variants, 1 diverged, {limit})" in text
+    assert f"case 1: NTSMC (13), exact model (2 variants, 0 diverged, {limit})" in text
     summary_csv = (tmp_path / "summary.csv").read_text().splitlines()
-    assert summary_csv[0].startswith("controller,name,metric,unit,variants,diverged,median")
+    assert summary_csv[0].startswith(
+        "controller,name,metric,unit,variants,diverged,integration_limit,median"
+    )
 
 
 def test_sharded_over_8_devices_equals_one_device(baseline, sharded):

@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 import pytest
-from helpers import CompileEvents
+from helpers import FAST_COMPILE, CompileEvents
 
 import jaxarm as ja
 
@@ -44,7 +44,7 @@ def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
     # at 0, such as K_r in law (13), maps to raw = -inf, where softplus' slope is 0.)
     raws = jax.vmap(lambda g: ja.tuning.gains_to_raw(g, NAMES))(batch.gains)
     # XLA -O0 without fusion emitters: a third of the compile, the same finiteness
-    fast = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+    fast = FAST_COMPILE
     grads = jax.jit(jax.vmap(jax.grad(loss_one)), compiler_options=fast)(raws, batch)
     for leaf in jax.tree.leaves(grads):
         assert bool(jnp.all(jnp.isfinite(leaf)))

@@ -11,13 +11,14 @@ import tomllib
 
 import numpy as np
 import pytest
+from helpers import FAST_COMPILE
 
 import jaxarm as ja
 from jaxarm.cli import main
 
 # XLA -O0 without the fusion emitters: a third of the compile time, the same numbers to
 # rounding (the central differences below decide at 1e-4)
-FAST = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+FAST = FAST_COMPILE
 
 CONFIG = """
 [sweep]

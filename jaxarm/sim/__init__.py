@@ -11,6 +11,7 @@ from ._closed_loop import simulate_jit as simulate_jit
 from ._closed_loop import vmap_simulate as vmap_simulate
 from ._config import SimConfig as SimConfig
 from ._integrate import rk4_step as rk4_step
+from ._interpolate import desired_at as desired_at
 from ._metrics import METRIC_COLUMNS as METRIC_COLUMNS
 from ._metrics import Metrics as Metrics
 from ._metrics import Records as Records
@@ -20,7 +21,6 @@ from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
 from ._path import Desired as Desired
 from ._path import Path as Path
 from ._path import Reference as Reference
-from ._path import desired_at as desired_at
 from ._path import desired_motion as desired_motion
 from ._path import ik_tolerance as ik_tolerance
 from ._path import initial_configuration as initial_configuration

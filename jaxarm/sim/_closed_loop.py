@@ -36,8 +36,9 @@ from ._adaptive import (
 )
 from ._config import SimConfig
 from ._integrate import rk4_step
+from ._interpolate import desired_at
 from ._metrics import Metrics, Records
-from ._path import Reference, desired_at
+from ._path import Reference
 from ._progress import ProgressChannel, progress_channel, report_progress
 
 PROGRESS_EVERY = 100  # records between two progress reports
