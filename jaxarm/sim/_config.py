@@ -28,7 +28,7 @@ class SimConfig:
             shorter horizon runs the first part of the paper's scenario; None: the
             horizon (the whole path, faster).
         divergence_bound: a total position error above this (m) marks the run diverged.
-        speed_bound: a joint speed above this (rad/s) at a record marks the run
+        speed_bound: a joint speed above this (rad/s) at the end of the run marks it
             diverged too: the state has left any physical range (the paper's joints turn
             at a fraction of a rad/s), whether or not the tool has moved far yet.
         settle_tolerance: error (m) that defines the settling time after the onset.

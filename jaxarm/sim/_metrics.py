@@ -107,7 +107,7 @@ class Accumulator(NamedTuple):
         finite: bool, no NaN or inf so far.
         first: bool, no record yet (TV(τ) starts at the first record's τ).
         steps: evaluations of the loop dynamics so far.
-        max_speed: largest joint speed |q̇_i| at the records so far, rad/s.
+        max_speed: largest joint speed |q̇_i| seen, rad/s (`simulate`: at the end).
         limit: bool, the step budget ran out in some interval so far.
     """
 
@@ -195,9 +195,12 @@ def count_steps(acc: Accumulator, steps, limit) -> Accumulator:
 
 
 def watch_speed(acc: Accumulator, qd) -> Accumulator:
-    """Adds the joint speeds (6,) q̇ at a record (NaN counts as infinitely fast)."""
-    fastest = jnp.max(jnp.where(jnp.isnan(qd), jnp.inf, jnp.abs(qd)))
-    return acc._replace(max_speed=jnp.maximum(acc.max_speed, fastest))
+    """Adds the joint speeds (6,) q̇ (a NaN stays, and fails the bound)."""
+    speed = jnp.abs(qd)
+    fastest = acc.max_speed
+    for joint in range(speed.shape[-1]):
+        fastest = jnp.maximum(fastest, speed[joint])
+    return acc._replace(max_speed=fastest)
 
 
 def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_bound=None):
