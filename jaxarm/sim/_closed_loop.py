@@ -179,6 +179,7 @@ def simulate(
         state, acc, k, solver = carry
         next_state, signals, solver, effort = advance(state, row, solver)
         acc = _metrics.count_steps(sample(acc, state, signals, k), *effort)
+        record = _record(reference, state, signals, k) if config.record else None
         k = k + 2 * config.substeps
         if progress is not None:
             last = 2 * config.substeps * r
@@ -187,8 +188,7 @@ def simulate(
                 lambda: report_progress(progress, reference.time[jnp.minimum(k, last)]),
                 lambda: None,
             )
-        record = _record(reference, state, signals, k - 2 * config.substeps)
-        return (next_state, acc, k, solver), record if config.record else None
+        return (next_state, acc, k, solver), record
 
     acc0 = _metrics.start(zeros_like_carry(state0.q[0]))
     with jax.named_scope("closed_loop_scan"):
