@@ -275,6 +275,49 @@ def test_diverged_variants_are_counted_not_averaged(baseline, tmp_path):
     )
 
 
+CONFIRMING = """
+[sweep]
+name = "confirm"
+controllers = [4]
+chunk = 4
+
+[sim]
+horizon = 1.0
+path_duration = 1000.0
+
+[params]
+link_diameter = { dist = "grid", values = [0.19, 0.2] }
+k_r = { dist = "grid", values = [30.0, 1.0e5] }
+"""
+
+
+def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path):
+    """The 0.19 m plant diverges at 0.01 s, not at 0.0025 s: it is counted at the
+    integration limit, with the quarter step's metrics; K_r = 1e5 diverges at both
+    and stays diverged; the rest are not re-run."""
+    result = ja.sweep.run_sweep(parse(CONFIRMING), str(tmp_path), plots=False,
+                                progress=False, compiler_options=FAST)  # fmt: skip
+    t = result.table
+    thin, stiff = t["link_diameter"] < 0.195, t["k_r"] > 1e3
+    np.testing.assert_array_equal(t["diverged"], stiff)
+    np.testing.assert_array_equal(t["integration_limit"], thin & ~stiff)
+    cleared = thin & ~stiff
+    assert np.isfinite(t["E_t"][cleared]).all()
+    # re-runs cost four times the steps on top of the first run's
+    np.testing.assert_array_equal(t["evaluations"][~thin & ~stiff], 400)
+    np.testing.assert_array_equal(t["evaluations"][cleared], 400 + 1600)
+    summary = (tmp_path / "summary.md").read_text()
+    assert "(4 variants, 2 diverged, 1 at the integration limit)" in summary
+    # the cleared run's metrics are those of a quarter step run on its own
+    row = int(np.flatnonzero(cleared)[0])
+    sim = ja.SimConfig(horizon=1.0, step=0.0025, record=False)
+    plant = ja.paper_arm(link_diameter=0.19)
+    alone = ja.simulate_batch(plant, ja.stack([ja.paper_case(4)]),
+                              ja.make_reference(ja.paper_arm(), sim), sim,
+                              model_arm=ja.paper_arm()).metrics  # fmt: skip
+    assert float(t["E_t"][row]) == pytest.approx(float(alone.e_t[0]), rel=1e-9)
+
+
 def test_sharded_over_8_devices_equals_one_device(baseline, sharded):
     process, out = sharded
     output, _ = process.communicate(timeout=600)

@@ -159,12 +159,49 @@ def test_monte_carlo_ranking_and_agreement():
     metric[::10] = np.inf  # diverged: left out
     box = ja.worst_case.Box(("a", "b", "c"), np.zeros(3), np.ones(3), np.zeros(3, bool))
     search = ja.worst_case.Search(4, box, np.zeros((2, 1)), values[:1], metric[:1], 1.0, 1.0,
-                       values, metric, np.array([0.0, 2.0, 1.0]), 0.0)  # fmt: skip
+                       values, metric, np.array([0.0, 2.0, 1.0]), 0.0, np.zeros(1, bool),
+                       np.zeros(200, bool))  # fmt: skip
     rho = ja.worst_case.monte_carlo_correlation(search)
     assert rho[0] > 0.9 and abs(rho[1]) < 0.2 and rho[2] == 0.0
     sentence = ja.worst_case.agreement(search, top=1)
     assert "by gradient: b" in sentence and "by Monte Carlo: a" in sentence
     assert sentence.endswith("in both: none.")
+
+
+EDGE = """
+[sweep]
+controllers = [4]
+variants = 3
+
+[sim]
+horizon = 1.0
+
+[params]
+link_diameter = { dist = "uniform", low = 0.18, high = 0.2 }
+k_r = { dist = "uniform", low = 20.0, high = 1.0e5 }
+"""
+
+
+def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step():
+    """A 0.19 m plant diverges at 0.01 s and not at 0.0025 s: the integrator's, so it
+    takes the quarter step's value and is flagged; K_r = 1e5 diverges at both: inf."""
+    config = ja.sweep.parse_sweep_config(tomllib.loads(EDGE), "edge.toml")
+    problem = ja.worst_case.search_problem(config, 4, metric="e_t", starts=3,
+                                           compiler_options=FAST)  # fmt: skip
+    names = problem.box.names
+    values = np.array([[0.19, 30.0], [0.2, 30.0], [0.2, 1.0e5]])[
+        :, [names.index(n) for n in ("link_diameter", "k_r")]
+    ]
+    metric, limited = problem.printed_check(values)
+    assert limited.tolist() == [True, False, False]
+    assert np.isfinite(metric[:2]).all() and np.isinf(metric[2])
+    finer = config.sim.confirming()
+    assert finer.step == config.sim.step / 4
+    thin, nominal = ja.paper_arm(link_diameter=0.19), ja.paper_arm()
+    alone = ja.simulate_batch(thin, ja.stack([ja.paper_case(4)]),
+                              ja.make_reference(nominal, finer), finer,
+                              model_arm=nominal).metrics  # fmt: skip
+    assert metric[0] == pytest.approx(float(alone.e_t[0]), rel=1e-7)
 
 
 EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"

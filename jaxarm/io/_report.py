@@ -116,9 +116,9 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         "",
         f"{sim.horizon:g} s simulated (path over {sim.path_duration or sim.horizon:g} s), "
         f"{_integration(sim)}, metrics sampled every {sim.record_interval:g} s; "
-        f"diverged: NaN/inf or a position error above {sim.divergence_bound:g} m; "
-        "integration limit: the step budget ran out (the integrator's failure, not the "
-        f"system's). Varied: {varied}.",
+        f"diverged: NaN/inf, a position error above {sim.divergence_bound:g} m or a joint "
+        f"speed above {sim.speed_bound:g} rad/s{_confirmed(sim)}; integration limit: "
+        f"{_limit(sim)} (the integrator's failure, not the system's). Varied: {varied}.",
         "Statistics are over the runs that did neither; those are only counted.",
     ]
     if variants.gains is not None:
@@ -144,9 +144,31 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
     return write_text(path, "\n".join(lines) + "\n")
 
 
+def _confirmed(sim) -> str:
+    finer = sim.confirming()
+    return "" if finer is None else f", confirmed by a re-run at {finer.step:g} s"
+
+
+def _limit(sim) -> str:
+    if sim.adaptive:
+        return "the step budget ran out"
+    finer = sim.confirming().step
+    return f"diverged at {sim.step:g} s but not at {finer:g} s (metrics of the latter)"
+
+
 def _integration(sim) -> str:
     """How the runs were integrated, in words."""
+    sampled = (
+        ""
+        if sim.control_period is None
+        else (f", the controller sampled every {sim.control_period:g} s (zero-order hold)")
+    )
+    return _integrator(sim) + sampled
+
+
+def _integrator(sim) -> str:
     if not sim.adaptive:
         return f"RK4 at {sim.step:g} s"
+    per = "record interval" if sim.control_period is None else "control period"
     return (f"{sim.integrator} with rtol {sim.rtol:g}, atol {sim.atol:g}, at most "
-            f"{sim.max_evaluations} evaluations per record interval")  # fmt: skip
+            f"{sim.max_evaluations} evaluations per {per}")  # fmt: skip

@@ -102,6 +102,43 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     return derivative, Signals(tau, sf.s, f_ext, terms.position)
 
 
+class Held(NamedTuple):
+    """A sampled-data controller's outputs between two samples (`SimConfig.control_period`).
+
+    Attributes:
+        tau: (6,) the torque, held.
+        rates: `LoopState` derivative at the sample; its controller fields (the
+            surface integrals, network, δ̂_r, F̂) are held, its q, q̇ fields unused.
+        signals: the loop's `Signals` at the sample.
+    """
+
+    tau: jax.Array
+    rates: LoopState
+    signals: Signals
+
+
+class _Sampled(NamedTuple):
+    """The loop of a sampled-data controller, as the integrators see it."""
+
+    sample: Callable  # (u, x) -> (d state/dt, Signals): controller and plant at a sample
+    between: Callable  # (Held, t, x) -> (d state/dt, Signals): the plant between samples
+
+
+def _hold(sample: Callable, u, state) -> Held:
+    """The controller's outputs at one sample instant, to hold until the next."""
+    rates, signals = sample(u, state)
+    return Held(signals.tau, rates, signals)
+
+
+def _held_dynamics(plant, case: Case, held: Held, t, state: LoopState):
+    """(d state/dt, Signals) between two samples: the plant under the held torque and the
+    disturbance at t; the controller's states move at their held rates."""
+    terms = plant(state.q, state.qd, None)
+    tau_d, f_ext = case.disturbance.at(t)
+    qdd = acceleration(terms, held.tau, tau_d, f_ext)
+    return held.rates._replace(q=state.qd, qd=qdd), held.signals
+
+
 class Rollout(NamedTuple):
     """Result of `simulate`: records (None when config.record is False) and metrics."""
 
@@ -166,6 +203,8 @@ def simulate(
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
     plant, model = _plant_and_model(arm, model_arm, config)
     rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
+    if config.control_period is not None:
+        rhs = _Sampled(rhs, functools.partial(_held_dynamics, plant, case))
     r = config.num_records
     advance, rows, solver0 = (_adaptive if config.adaptive else _fixed_step)(
         rhs, case, reference, config, state0
@@ -256,7 +295,25 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
         effort = (jnp.where(step > 0, 4 * sub, 0), jnp.array(False))
         return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
-    return advance, (stages, steps), ()
+    def advance_sampled(state, row, solver):
+        """Per control period: the controller at its first step's start, then its RK4
+        steps of the plant under the held outputs."""
+        u, step = row
+        periods = config.samples
+        per_period = jax.tree.map(lambda a: a.reshape((periods, -1) + a.shape[1:]), u)
+
+        def period(x, u_p):
+            held = _hold(rhs.sample, jax.tree.map(lambda a: a[0], u_p[0]), x)
+            f = lambda u_j, y: rhs.between(held, u_j[0], y)
+            x, _ = jax.lax.scan(lambda y, u_j: rk4_step(f, y, step, u_j, has_aux=True), x, u_p)
+            return x, held.signals
+
+        next_state, signals = jax.lax.scan(period, state, per_period)
+        effort = (jnp.where(step > 0, 4 * sub + periods, 0), jnp.array(False))
+        return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
+
+    sampled = config.control_period is not None
+    return (advance_sampled if sampled else advance), (stages, steps), ()
 
 
 _TABLEAUS = {Integrator.BOSH3: BOGACKI_SHAMPINE, Integrator.DOPRI5: DORMAND_PRINCE}
@@ -274,7 +331,7 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
     spacing = config.step / 2
     control = StepControl(config.rtol, config.atol, config.max_evaluations)
     tableau = _TABLEAUS[config.integrator]
-    f = lambda t, x: rhs((t, desired_at(reference, t, spacing)), x)
+    at = lambda t: (t, desired_at(reference, t, spacing))
     index = 2 * sub * jnp.arange(r + 1)
     t_end = jnp.concatenate([reference.time[index[1:]], reference.time[index[-1:]]])
 
@@ -282,15 +339,41 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
     nothing = Signals(zero, zero, zero[:3], zero[:3])  # evaluated in the first interval
     solver0 = start_solver(state0, nothing, zero[0] + config.step, len(tableau.c))
 
+    def integrate(f, state, solver, t0, t1):
+        return integrate_interval(
+            f, state, solver, t0, t1, case.disturbance.onset, tableau, control,
+            config.differentiable,
+        )  # fmt: skip
+
     def advance(state, row, solver):
         k, t1 = row
-        out = integrate_interval(
-            f, state, solver, reference.time[k], t1, case.disturbance.onset, tableau,
-            control, config.differentiable,
-        )  # fmt: skip
+        out = integrate(lambda t, x: rhs(at(t), x), state, solver, reference.time[k], t1)
         return out.x, out.signals, out.solver, (out.evaluations, out.limit)
 
-    return advance, (index, t_end), solver0
+    def advance_sampled(state, row, solver):
+        """Per control period: the controller at its start, then the plant under the held
+        outputs to its end (the derivative jumps at a sample: the step restarts there)."""
+        k, t1 = row
+        t0, periods = reference.time[k], config.samples
+
+        def period(carry, p):
+            x, solver, evaluations, limit = carry
+            t_a = t0 + (t1 - t0) * p / periods
+            t_b = jnp.where(p == periods - 1, t1, t0 + (t1 - t0) * (p + 1) / periods)
+            held = _hold(rhs.sample, at(t_a), x)
+            solver = solver._replace(fresh=solver.fresh | True)
+            out = integrate(lambda t, y: rhs.between(held, t, y), x, solver, t_a, t_b)
+            effort = (evaluations + out.evaluations + 1, limit | out.limit)
+            return (out.x, out.solver, *effort), held.signals
+
+        zero = jnp.zeros((), jnp.int32)
+        (x, solver, evaluations, limit), signals = jax.lax.scan(
+            period, (state, solver, zero, jnp.asarray(False)), jnp.arange(periods)
+        )
+        return x, jax.tree.map(lambda a: a[0], signals), solver, (evaluations, limit)
+
+    sampled = config.control_period is not None
+    return (advance_sampled if sampled else advance), (index, t_end), solver0
 
 
 simulate_jit = jax.jit(simulate, static_argnames="config")

@@ -9,6 +9,7 @@ from ..base._enums import Dynamics, Integrator, TimeLaw, parse
 from ..base._smooth import Smoothing
 
 PAPER_DURATION = 1000.0  # s to traverse the path ABCDEFGHI (Section 4)
+CONFIRMATION_DIVISOR = 4  # a fixed step's divergence is confirmed at step / 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,13 +47,22 @@ class SimConfig:
             disturbance's onset.
         rtol, atol: the adaptive integrators' tolerances on every state component.
         max_evaluations: the adaptive integrators' budget of evaluations of the loop
-            per record interval (256: bosh3 takes 3 per step, dopri5 6); a variant that
+            per record interval, or per control period with a sampled-data controller
+            (256: bosh3 takes 3 per step, dopri5 6); a variant that
             runs out stops there and is flagged (`Metrics.integration_limit`), it never
             hangs.
         differentiable: adaptive integrators only: run each interval's evaluations as a
             bounded scan of `max_evaluations` (reverse-mode autodiff goes through it, at
             that many evaluations' cost: lower the budget for gradients) instead of a
             while loop (forward mode only).
+        control_period: None (default, the paper's): the controller is continuous,
+            evaluated with the plant at every stage of the integrator. A period T, s:
+            a sampled-data controller. Every T the controller (surface, law, wavelet
+            network, adaptive laws, force estimator) reads the plant's state, and its
+            torque and the rates of its own states are held (zero-order hold, so its
+            states advance by forward Euler) while the plant integrates finely to the
+            next sample. T must divide `record_interval`, and the RK4 `step` must
+            divide T; the adaptive integrators step onto every sample.
     """
 
     horizon: float = 1000.0
@@ -72,6 +82,7 @@ class SimConfig:
     atol: float = 1e-8
     max_evaluations: int = 256
     differentiable: bool = False
+    control_period: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "dynamics", parse(Dynamics, self.dynamics, "SimConfig.dynamics"))
@@ -89,12 +100,29 @@ class SimConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"SimConfig.{name} must be a positive number, got {value!r}")
-        if self.path_duration is not None and not (
-            isinstance(self.path_duration, int | float) and self.path_duration > 0
+        duration = self.path_duration
+        if duration is not None and not (
+            isinstance(duration, int | float) and math.isfinite(duration) and duration > 0
         ):
             raise ValueError(
-                f"SimConfig.path_duration must be positive, got {self.path_duration!r}"
+                f"SimConfig.path_duration must be a positive number or None, got {duration!r}"
             )
+        if self.control_period is not None:
+            period = self.control_period
+            if not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
+                raise ValueError(
+                    f"SimConfig.control_period must be None or a positive number, got {period!r}"
+                )
+            if not _divides(period, self.record_interval):
+                raise ValueError(
+                    f"SimConfig.control_period={period} must divide "
+                    f"record_interval={self.record_interval}"
+                )
+            if not self.adaptive and not _divides(self.step, period):
+                raise ValueError(
+                    f"SimConfig.step={self.step} must divide control_period={period} "
+                    "(the plant integrates between two samples)"
+                )
         object.__setattr__(self, "time_law", parse(TimeLaw, self.time_law, "SimConfig.time_law"))
         if not isinstance(self.smoothing, Smoothing):
             raise ValueError(f"SimConfig.smoothing must be a Smoothing, got {self.smoothing!r}")
@@ -113,8 +141,24 @@ class SimConfig:
         return round(self.record_interval / self.step)
 
     @property
+    def samples(self) -> int:
+        """Controller samples per record interval (1 when the controller is continuous)."""
+        if self.control_period is None:
+            return 1
+        return round(self.record_interval / self.control_period)
+
+    @property
     def adaptive(self) -> bool:
         return self.integrator is not Integrator.RK4
+
+    def confirming(self) -> SimConfig | None:
+        """The config under which the studies re-run a run this one flags diverged: RK4
+        at a quarter of the step (None for the adaptive integrators, whose step follows
+        accuracy and whose exhausted budget is flagged already). A run that diverges
+        again is the system's; one that does not was the integrator's."""
+        if self.adaptive:
+            return None
+        return dataclasses.replace(self, step=self.step / CONFIRMATION_DIVISOR)
 
     @property
     def num_records(self) -> int:

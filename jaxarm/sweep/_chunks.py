@@ -16,7 +16,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import Metrics
-from ..sim._path import Reference
+from ..sim._path import Reference, make_reference
 from ..variants._variants import Variants, variant_batch
 from ._distributed import gather
 
@@ -129,3 +129,47 @@ def run_chunk(variants: Variants, rows, reference: Reference, **options) -> Metr
         `Metrics` of the runs, NumPy arrays of length len(rows).
     """
     return prepare_chunk(variants, rows, reference, **options).run()
+
+
+class DivergenceCheck:
+    """Re-runs every run a fixed step flagged diverged at a quarter of that step.
+
+    A run that diverges again is the system's divergence; one that does not was the
+    integrator's: it is flagged `integration_limit` instead, with the quarter step's
+    metrics (and both runs' evaluations). The adaptive integrators are not checked:
+    their step follows accuracy, and a step budget that runs out is flagged already.
+    The re-runs go in batches padded to a power of two (a few compiles, none while
+    nothing diverges), and the quarter step's reference is made on first use.
+    """
+
+    def __init__(self, variants: Variants, **options):
+        finer = variants.config.sim.confirming()
+        self.active = finer is not None
+        self.options = options
+        if self.active:
+            self.variants = variants._replace(config=variants.config._replace(sim=finer))
+        self._reference = None
+
+    def __call__(self, rows, metrics: Metrics) -> Metrics:
+        """The chunk's `metrics` (NumPy) with its flagged runs confirmed or cleared."""
+        flagged = np.flatnonzero(np.asarray(metrics.diverged)) if self.active else []
+        if len(flagged) == 0:
+            return metrics
+        if self._reference is None:
+            self._reference = make_reference(self.variants.arm, self.variants.config.sim)
+        size = 1 << (len(flagged) - 1).bit_length()
+        again = run_chunk(self.variants, np.asarray(rows)[flagged], self._reference,
+                          size=size, **self.options)  # fmt: skip
+        cleared = ~np.asarray(again.diverged, bool)
+        out = {}
+        for field in Metrics._fields:
+            value = np.array(getattr(metrics, field))
+            redone = np.asarray(getattr(again, field))
+            if field == "evaluations":
+                value[flagged] = value[flagged] + redone
+            elif field == "integration_limit":
+                value[flagged] = value[flagged] | redone | cleared
+            else:
+                value[flagged] = np.where(cleared, redone, value[flagged])
+            out[field] = value
+        return Metrics(**out)

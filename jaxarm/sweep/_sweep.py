@@ -48,7 +48,7 @@ from ..sim._path import make_reference
 from ..sim._progress import Progress
 from ..variants._config import SweepConfig, config_record
 from ..variants._variants import Variants, make_variants, variant_batch
-from ._chunks import run_chunk
+from ._chunks import DivergenceCheck, run_chunk
 from ._distributed import barrier, check_same, from_main, is_main, several
 
 
@@ -159,16 +159,12 @@ def _run(variants, identity, done, out_dir, max_chunks, progress, plots, devices
     if todo_chunks:
         reference = make_reference(variants.arm, config.sim)
         bar = Progress(todo, f"sweep {config.name}", "variants", stream=stream)
+        options = dict(devices=devices, compiler_options=compiler_options)
+        confirm = DivergenceCheck(variants, **options)
         try:
             for rows in todo_chunks:
-                metrics = run_chunk(
-                    variants,
-                    rows,
-                    reference,
-                    size=config.chunk,
-                    devices=devices,
-                    compiler_options=compiler_options,
-                )
+                metrics = run_chunk(variants, rows, reference, size=config.chunk, **options)
+                metrics = confirm(rows, metrics)
                 if main:  # the one writer; the others go on to the next chunk
                     write_chunk(chunk_dir, rows, metrics, identity)
                 computed += len(rows)

@@ -49,6 +49,7 @@ SIM_KEYS = (
     "rtol",
     "atol",
     "max_evaluations",
+    "control_period",
 )
 SIM_TEXT_KEYS = ("time_law", "integrator")
 SIM_DEFAULTS = dict(

@@ -76,15 +76,21 @@ def worst_case_report(searches: list[Search], metric: str, config_name: str) -> 
         "from K starts drawn as the sweep draws them, against random search over the same box "
         "with the same compute (one gradient counted as its measured cost in forward "
         "rollouts). Every value below is re-evaluated with the laws and metrics as printed; "
-        "a run that diverged counts as the worst.",
+        "a run that diverged counts as the worst. A fixed step's divergence is re-run at a "
+        'quarter of the step: "diverged" counts the runs that diverge there too (the '
+        "system's), \"integration limit\" those that do not (the integrator's: they take "
+        "the quarter step's value).",
         "",
     ]
     lines += markdown_table(
         ("case", "gradient: worst", "rollouts", "gradient / forward", "random: worst",
-         "random rollouts", "random reaching the gradient's worst"),
+         "random rollouts", "random reaching the gradient's worst",
+         "diverged (gradient / random)", "integration limit (gradient / random)"),
         ([f"{s.controller}: {CASE_NAMES[s.controller]}", _worst(s.printed), f"{s.rollouts:.0f}",
           f"{s.gradient_cost:.1f}", _worst(s.random_printed), len(s.random_printed),
-          int(np.sum(s.random_printed >= np.max(s.printed)))] for s in searches),
+          int(np.sum(s.random_printed >= np.max(s.printed))),
+          f"{int(np.isinf(s.printed).sum())} / {int(np.isinf(s.random_printed).sum())}",
+          f"{int(s.printed_limit.sum())} / {int(s.random_limit.sum())}"] for s in searches),
     )  # fmt: skip
     for s in searches:
         k = int(np.argmax(s.printed))

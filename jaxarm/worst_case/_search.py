@@ -55,6 +55,9 @@ class Search(NamedTuple):
         sensitivity: (P,) ∂metric/∂p × (high - low) at the box's centre (smoothed; the
             discrete parameters at the first start's draws).
         seconds: wall time.
+        printed_limit, random_limit: (K,) and (R,) bool: runs a fixed step flagged
+            diverged that a quarter of the step did not (their metric is the quarter
+            step's; see `SearchProblem.printed_check`).
     """
 
     controller: int
@@ -68,6 +71,8 @@ class Search(NamedTuple):
     random_printed: np.ndarray
     sensitivity: np.ndarray
     seconds: float
+    printed_limit: np.ndarray
+    random_limit: np.ndarray
 
 
 class SearchProblem(NamedTuple):
@@ -86,6 +91,8 @@ class SearchProblem(NamedTuple):
         printed: values -> `Metrics` with the laws and metrics as printed.
         traces: values -> `Rollout` with records, as printed (compiled on first use).
         key: what defines the search (settings, box, draws), to match a checkpoint.
+        confirm: values -> `Metrics` as printed at a quarter of a fixed step (None for
+            the adaptive integrators), for the runs `printed` flags diverged.
     """
 
     controller: int
@@ -98,11 +105,28 @@ class SearchProblem(NamedTuple):
     printed: object
     traces: object
     key: str
+    confirm: object = None
+
+    def printed_check(self, values) -> tuple[np.ndarray, np.ndarray]:
+        """((K,) the metric as printed, inf where the run diverged (the worst case there
+        is); (K,) bool, the integrator's divergence). A fixed step's divergence is re-run
+        at a quarter of the step: one that does not diverge again was the integrator's,
+        and takes the quarter step's metric."""
+        values = jnp.asarray(values)
+        m = self.printed(values, *self.args)
+        diverged = np.asarray(m.diverged, bool)
+        metric = np.asarray(getattr(m, self.metric), float)
+        limited = np.zeros_like(diverged)
+        if self.confirm is not None and diverged.any():
+            again = self.confirm(values)
+            limited = diverged & ~np.asarray(again.diverged, bool)
+            metric = np.where(limited, np.asarray(getattr(again, self.metric)), metric)
+            diverged = diverged & ~limited
+        return np.where(diverged, np.inf, metric), limited
 
     def printed_metric(self, values) -> np.ndarray:
-        """(K,) the metric as printed; inf where the run diverged (the worst case there is)."""
-        m = self.printed(jnp.asarray(values), *self.args)
-        return np.where(np.asarray(m.diverged), np.inf, np.asarray(getattr(m, self.metric)))
+        """(K,) the metric as printed; inf where the run diverged (see `printed_check`)."""
+        return self.printed_check(values)[0]
 
     def records(self, values):
         """`Records` of the K runs at (K, P) `values`, laws and metrics as printed."""
@@ -143,7 +167,24 @@ def search_problem(
     compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
     key = repr((controller, metric, starts, seed, sweep.sim, box.names, drawn.tolist(),
                 box.low.tolist(), box.high.tolist()))  # fmt: skip
-    return SearchProblem(controller, metric, box, drawn, args, *compiled, key)
+    confirm, finer = None, sweep.sim.confirming()
+    if finer is not None:
+        printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
+        confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer)
+    return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm)
+
+
+class _Confirmation:
+    """values -> `Metrics` as printed at the finer step; its reference made on first use."""
+
+    def __init__(self, printed, args, arm, sim):
+        self.printed, self.args, self.arm, self.sim = printed, args, arm, sim
+        self.reference = None
+
+    def __call__(self, values):
+        if self.reference is None:
+            self.reference = make_reference(self.arm, self.sim)
+        return self.printed(values, *self.args, self.reference)
 
 
 @functools.lru_cache(maxsize=8)
@@ -224,15 +265,21 @@ def worst_case_search(
         cost = float(saved["cost"])
     else:
         cost = _gradient_cost(problem, ascent.raw, ascent.grad_seconds)
-    printed = saved.get("printed", problem.printed_metric(ascent.best))
+    if "printed" in saved:
+        printed, printed_limit = saved["printed"], saved["printed_limit"]
+    else:
+        printed, printed_limit = problem.printed_check(ascent.best)
     starts = len(problem.drawn)
     rollouts = starts * iterations * cost + starts  # the gradients and the last point
-    done = dict(cost=cost, printed=printed)
-    points, random_printed = _random_search(
-        problem, mask, seed, rollouts, list(saved.get("random_printed", [])),
-        lambda found: store.write(ascent, **done, random_printed=np.asarray(found)), log,
-    )  # fmt: skip
-    result = dict(**done, random_printed=np.asarray(random_printed), random_values=points,
+    done = dict(cost=cost, printed=printed, printed_limit=printed_limit)
+    found = (list(saved.get("random_printed", [])), list(saved.get("random_limit", [])))
+    save = lambda found: store.write(ascent, **done, random_printed=np.asarray(found[0]),
+                                     random_limit=np.asarray(found[1], bool))  # fmt: skip
+    points, (random_printed, random_limit) = _random_search(
+        problem, mask, seed, rollouts, found, save, log
+    )
+    result = dict(**done, random_printed=np.asarray(random_printed),
+                  random_limit=np.asarray(random_limit, bool), random_values=points,
                   rollouts=rollouts, sensitivity=_sensitivity(problem),
                   seconds=store.seconds())  # fmt: skip
     store.write(ascent, **result)
@@ -332,18 +379,21 @@ def _gradient_cost(problem: SearchProblem, raw, grad_seconds: list) -> float:
     return max(1.0, gradient_s / forward_s)
 
 
-def _random_search(problem: SearchProblem, mask, seed: int, rollouts: float, found: list,
+def _random_search(problem: SearchProblem, mask, seed: int, rollouts: float, found: tuple,
                    save, log):  # fmt: skip
     """Random points of the box in whole batches of K, at least `rollouts` of them, and
-    their printed metric (continuing `found`; `save(found)` after each batch)."""
+    their printed metric and integration-limit flags (continuing `found`, two lists;
+    `save(found)` after each batch)."""
     box, starts = problem.box, len(problem.drawn)
     budget = max(starts, starts * math.ceil(rollouts / starts))
     rng = np.random.default_rng([seed, 7])
     points = np.asarray(box.from_unit(rng.random((budget, len(box.names))), np))
     drawn = np.tile(problem.drawn, (budget // starts, 1))
     points = np.where(mask[None, :] > 0, points, drawn)
-    for k in range(len(found), budget, starts):
-        found.extend(problem.printed_metric(points[k : k + starts]))
+    for k in range(len(found[0]), budget, starts):
+        metric, limited = problem.printed_check(points[k : k + starts])
+        found[0].extend(metric)
+        found[1].extend(limited)
         save(found)
         done = k // starts + 1
         if log is not None and done % max(1, budget // starts // 10) == 0:
@@ -365,6 +415,7 @@ def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
         np.asarray(f["printed"]), float(f["rollouts"]), float(f["cost"]),
         np.asarray(f["random_values"]), np.asarray(f["random_printed"]),
         np.asarray(f["sensitivity"]), float(f["seconds"]),
+        np.asarray(f["printed_limit"], bool), np.asarray(f["random_limit"], bool),
     )  # fmt: skip
 
 
