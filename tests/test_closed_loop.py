@@ -51,6 +51,19 @@ def test_paper_path_points():
         np.testing.assert_allclose(path.point(jnp.asarray(sigma)), point, atol=1e-12)
 
 
+@pytest.mark.parametrize("law", tuple(ja.base.TimeLaw))
+def test_after_the_path_the_reference_is_at_rest_in_every_time_law(arm, law):
+    config = ja.SimConfig(horizon=2.5, path_duration=2.0, time_law=law)
+    ref = ja.make_reference(arm, config)
+    after = np.asarray(ref.time) >= 2.0
+    assert after.sum() > 10
+    np.testing.assert_array_equal(np.asarray(ref.qd)[after], 0.0)
+    np.testing.assert_array_equal(np.asarray(ref.qdd)[after], 0.0)
+    held = np.asarray(ref.q)[after]
+    np.testing.assert_allclose(held, np.broadcast_to(held[-1], held.shape), atol=1e-12)
+    assert np.abs(np.asarray(ref.qd)[~after]).max() > 0.1  # it moved before
+
+
 def test_inverse_kinematics_reaches_the_path(arm):
     path = ja.paper_path()
     rotation = jnp.asarray(ja.PAPER_ORIENTATION)

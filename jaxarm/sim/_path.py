@@ -141,15 +141,17 @@ def time_law(t, horizon, kind: str = "quintic"):
 
     "quintic" (default): 10τ³ - 15τ⁴ + 6τ⁵, C², at rest at both ends.
     "linear": constant speed (jumps in velocity at the ends).
+    Outside [0, horizon] the path holds its end: every law is at rest there.
     """
     tau = jnp.clip(t / horizon, 0.0, 1.0)
+    moving = (t >= 0) & (t < horizon)
     if kind == "quintic":
         p = tau**3 * (10 - 15 * tau + 6 * tau**2)
         dp = 30 * tau**2 * (1 - tau) ** 2 / horizon
         ddp = 60 * tau * (1 - tau) * (1 - 2 * tau) / horizon**2
         return p, dp, ddp
     if kind == "linear":
-        return tau, jnp.ones_like(tau) / horizon, jnp.zeros_like(tau)
+        return tau, jnp.where(moving, 1.0 / horizon, 0.0) + 0 * tau, jnp.zeros_like(tau)
     raise ValueError(f"time law must be one of {choices(TimeLaw)}, got {kind!r}")
 
 
