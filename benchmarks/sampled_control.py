@@ -41,8 +41,9 @@ def main() -> None:
         if m.diverged:
             cells = [label, "diverged", "-", "-", "-", "-"]
         else:
-            cells = [label, f"{m.e_t * 1e3:.4g}", f"{m.max_error_after_onset * 1e3:.4g}",
-                     f"{m.e_f:.4g}", f"{m.peak_torque:.4g}", f"{m.torque_variation:.4g}"]  # fmt: skip
+            figures = (m.e_t * 1e3, m.max_error_after_onset * 1e3, m.e_f, m.peak_torque,
+                       m.torque_variation)  # fmt: skip
+            cells = [label, *(f"{x:.4g}" for x in figures)]
         rows.append(cells)
         print(f"{label}: {time.perf_counter() - tic:.1f} s", flush=True)
     header = ("controller timing", "E_t (mm)", "max error after onset (mm)", "E_f (N)",

@@ -51,6 +51,9 @@ def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path
     (out).mkdir()
     (out / "case3_force.png").write_bytes(b"an earlier run's figure")
     (out / "notes.txt").write_text("mine")
+    mine = ("case_study.png", "casebook_cover.png", "case1_my_photo.png")
+    for name in mine:
+        (out / name).write_bytes(b"a user's picture")
     # RK4 at 0.05 s is past the stability limit: case 4 diverges, case 2 too; 1 s is enough.
     code = main(["reproduce", "--cases", "2,4", "--horizon", "1", "--step", "0.05",
                  "--seeds", "2", "--no-figures", "--out", str(out)])  # fmt: skip
@@ -58,6 +61,9 @@ def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path
     assert code == 3 and "diverged" in err and "Traceback" not in err
     assert not (out / "case3_force.png").exists()  # no stale results beside the new ones
     assert (out / "notes.txt").read_text() == "mine"  # and nothing else touched
+    for name in mine:
+        assert (out / name).read_bytes() == b"a user's picture", name
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".tmp")]  # atomic writes
     lines = (out / "table3.csv").read_text().splitlines()
     header = lines[0].split(",")
     rows = {

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..sim._metrics import UNITS
 from ..variants._params import PARAMS
+from ._store import atomic_write
 
 AXES = ("X", "Y", "Z")
 
@@ -31,9 +32,10 @@ def subplots(*args, figsize=None, **kwargs):
 
 
 def save(fig, path: str) -> str:
+    """Writes `fig` to `path` atomically (a kill mid-write leaves no broken file)."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return path
+    kind = os.path.splitext(path)[1].lstrip(".") or "png"
+    return atomic_write(path, lambda f: fig.savefig(f, dpi=110, format=kind))
 
 
 def trajectory_3d(records, title: str, path: str) -> str:

@@ -8,7 +8,6 @@ decided on every seed. Case 2 also runs under the literal reading of Eq. (36).
 
 from __future__ import annotations
 
-import glob
 import os
 import time
 from typing import NamedTuple
@@ -29,7 +28,7 @@ from ..control._cases import (
     stack,
 )
 from ..io._report import markdown_table
-from ..io._store import write_csv, write_text
+from ..io._store import atomic_write, write_csv, write_text
 from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig, simulate_batch
 from ..sim._metrics import Records
@@ -42,8 +41,11 @@ FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
 LITERAL = "2-literal"  # the run of case 2 with Eq. (36) as printed
 RUN_NAMES = {**CASE_NAMES, LITERAL: "global PID-SMC + AWNN, Eq. (36) as printed"}
 DEFAULT_SEEDS = 5
-# What `reproduce` writes: cleared before a run, so a folder never mixes two runs.
-OUTPUTS = ("table3.csv", "table3.md", "findings.md", "records.npz", "case*_*.png", "cases234_*.png")
+# What `reproduce` writes, by exact name: cleared before a run, so a folder never mixes two
+# runs, and nothing else in it is touched.
+TABLES = ("table3.csv", "table3.md", "findings.md", "records.npz")
+FIGURE_KINDS = ("trajectory", "errors", "force")
+OVERLAYS = ("cases234_errors.png", "cases234_errors_zoom.png")
 
 
 class CaseRuns(NamedTuple):
@@ -274,10 +276,19 @@ def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
     return out
 
 
+def output_names() -> tuple[str, ...]:
+    """Every file name `reproduce` can write, for any cases."""
+    labels = run_labels(list(CASE_NAMES))
+    figures = tuple(f"case{label}_{kind}.png" for label in labels for kind in FIGURE_KINDS)
+    return TABLES + figures + OVERLAYS
+
+
 def clear_outputs(out_dir: str) -> None:
-    """Removes what an earlier `reproduce` wrote into `out_dir` (and only that)."""
-    for pattern in OUTPUTS:
-        for path in glob.glob(os.path.join(out_dir, pattern)):
+    """Removes what an earlier `reproduce` wrote into `out_dir`: its exact file names, and
+    nothing else (a user's `case_study.png` stays)."""
+    for name in output_names():
+        path = os.path.join(out_dir, name)
+        if os.path.isfile(path):
             os.remove(path)
 
 
@@ -320,10 +331,7 @@ def reproduce(
     arrays = {
         f"case{c}_{k}": v for c, rec in runs.records.items() for k, v in rec._asdict().items()
     }
-    np.savez_compressed(
-        npz,
-        **arrays,
-    )
+    atomic_write(npz, lambda f: np.savez_compressed(f, **arrays))
     paths = case_figures(runs.records, RUN_NAMES, out_dir) if figures else []
     diverged = [r["case"] for r in rows if r["diverged"]]
     return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths],
