@@ -60,26 +60,30 @@ def test_a_thin_wrist_is_no_divergence_under_an_adaptive_step(arm):
         assert_metrics_close(adaptive, converged, rtol=1e-4)
 
 
+def switched_on_at(case, onset):
+    return case._replace(disturbance=case.disturbance._replace(onset=jnp.asarray(onset)))
+
+
 def test_the_onset_is_stepped_onto_on_and_off_the_record_grid(arm):
-    """The disturbance switches on between two records and on one. The two pairs, each
-    stepping onto the onset and restarting from its right-hand limit, agree closely;
-    RK4 at a quarter of the step, whose step from the onset starts from the left-hand
-    limit (an O(h) error), agrees to 1e-3 (Table 3's tolerance)."""
-
-    def switched_on_at(case, onset):
-        return case._replace(disturbance=case.disturbance._replace(onset=jnp.asarray(onset)))
-
+    """The disturbance switches on between two records and on one. The two pairs step
+    onto the onset and restart from its right-hand limit; RK4, whose step starts on the
+    onset, integrates from the right-hand limit too: all agree with a tight dopri5, and
+    RK4 converges at fourth order (from the left-hand limit it was first order)."""
     cases = ja.stack(
         [switched_on_at(ja.paper_case(4), 1.02), switched_on_at(ja.paper_case(2), 1.0)]
     )
-    base = dict(horizon=2.0, record=False)
-    converged = run(arm, cases, ja.SimConfig(**base, step=0.0025))
-    budget = dict(max_evaluations=2048)
-    bosh3 = run(arm, cases, ja.SimConfig(**base, **budget, integrator="bosh3", rtol=1e-7))
-    dopri5 = run(arm, cases, ja.SimConfig(**base, **budget, integrator="dopri5", rtol=1e-9))
-    assert not (bosh3.integration_limit.any() or dopri5.integration_limit.any())
-    assert_metrics_close(bosh3, dopri5, rtol=2e-5)
-    assert_metrics_close(dopri5, converged, rtol=1e-3)
+    base = dict(horizon=1.5, record=False)
+    tight = run(arm, cases, ja.SimConfig(**base, integrator="dopri5", rtol=1e-9, atol=1e-11,
+                                         max_evaluations=1024))  # fmt: skip
+    bosh3 = run(arm, cases, ja.SimConfig(**base, integrator="bosh3", rtol=1e-7,
+                                         max_evaluations=1024))  # fmt: skip
+    assert not (tight.integration_limit.any() or bosh3.integration_limit.any())
+    assert_metrics_close(bosh3, tight, rtol=2e-5)
+    errors = []
+    for step in (0.005, 0.0025):
+        rk4 = run(arm, cases, ja.SimConfig(**base, step=step))
+        errors.append(np.max(np.abs(np.asarray(rk4.e_f) - tight.e_f) / tight.e_f))
+    assert errors[1] < 2e-6 and errors[0] / errors[1] > 8, errors
 
 
 def test_a_destabilising_gain_diverges_under_every_integrator(arm):

@@ -168,6 +168,28 @@ def test_monte_carlo_ranking_and_agreement():
     assert sentence.endswith("in both: none.")
 
 
+def test_spearman_ties_take_their_average_rank_and_a_constant_metric_ranks_nothing():
+    box = ja.worst_case.Box(("a", "b"), np.zeros(2), np.ones(2), np.zeros(2, bool))
+
+    def search(values, metric):
+        n = len(metric)
+        return ja.worst_case.Search(4, box, np.zeros((2, 1)), values[:1], metric[:1], 1.0,
+                                    1.0, values, metric, np.zeros(2), 0.0, np.zeros(1, bool),
+                                    np.zeros(n, bool))  # fmt: skip
+
+    rng = np.random.default_rng(1)
+    values = rng.random((34, 2))
+    flat = search(values, np.full(34, 0.25))  # every metric equal: no ranking at all
+    assert np.isnan(ja.worst_case.monte_carlo_correlation(flat)).all()
+    assert "no Monte-Carlo ranking" in ja.worst_case.agreement(flat)
+    # ties: a metric of two levels against the indicator of the upper one
+    metric = (values[:, 0] > 0.5).astype(float)
+    rho = ja.worst_case.monte_carlo_correlation(search(values, metric))
+    step = np.where(values[:, 0] > 0.5, 1.0, 0.0)
+    expected = np.corrcoef(np.argsort(np.argsort(values[:, 0])), step)[0, 1]  # ties averaged
+    assert rho[0] == pytest.approx(expected, rel=1e-12)
+
+
 EDGE = """
 [sweep]
 controllers = [4]

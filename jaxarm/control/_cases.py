@@ -84,8 +84,10 @@ class Disturbance(NamedTuple):
     frequency: jax.Array
     phase: jax.Array
 
-    def at(self, t):
-        on = (t > self.onset).astype(self.torque.dtype)
+    def at(self, t, right_limit=False):
+        """(τ_d, F_ext) at t; with `right_limit` (a bool, traced or not) their limit from
+        the right, which differs at the onset: what a step that starts there integrates."""
+        on = ((t > self.onset) | (right_limit & (t >= self.onset))).astype(self.torque.dtype)
         force = self.force + self.force_amplitude * jnp.sin(self.frequency * t + self.phase)
         return on * self.torque, on * force
 

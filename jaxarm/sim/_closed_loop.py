@@ -75,7 +75,11 @@ def loop_dynamics(
         case: controller, nominal model and disturbances.
         config: static settings.
         fs0: (6,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
-        inputs: (t, (θ_d, θ̇_d, θ̈_d)).
+        inputs: (t, (θ_d, θ̇_d, θ̈_d)), or (t, (θ_d, θ̇_d, θ̈_d), right): with `right`
+            True the plant feels the disturbance's limit from the right at t (a fixed
+            step's first stage: the step integrates the open interval after t, so a step
+            that starts on the onset feels it switched on); the signals keep the value at
+            t itself.
         state: `LoopState`.
         model_arm: the arm the controller's model is built on (default: the plant).
     """
@@ -84,7 +88,7 @@ def loop_dynamics(
 
 
 def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, state: LoopState):
-    t, desired = inputs
+    t, desired = inputs[:2]
     smoothing = config.active_smoothing
     with jax.named_scope("surface"):
         sf = surface(case, smoothing, state, t, desired, fs0)
@@ -93,7 +97,10 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     with jax.named_scope("control_law"):
         tau = control_torque(case, smoothing, model_terms, state, sf)
     tau_d, f_ext = case.disturbance.at(t)
-    qdd = acceleration(terms, tau, tau_d, f_ext)
+    if len(inputs) > 2:  # the plant integrates from t on: the limit from the right
+        qdd = acceleration(terms, tau, *case.disturbance.at(t, right_limit=inputs[2]))
+    else:
+        qdd = acceleration(terms, tau, tau_d, f_ext)
     with jax.named_scope("adaptive_laws"):
         rates = adaptive_rates(case, smoothing, model_terms, state, sf.s)
     derivative = LoopState(
@@ -130,12 +137,13 @@ def _hold(sample: Callable, u, state) -> Held:
     return Held(signals.tau, rates, signals)
 
 
-def _held_dynamics(plant, case: Case, held: Held, t, state: LoopState):
+def _held_dynamics(plant, case: Case, held: Held, u, state: LoopState):
     """(d state/dt, Signals) between two samples: the plant under the held torque and the
-    disturbance at t; the controller's states move at their held rates."""
+    disturbance at u = (t,) or (t, desired, right) (see `loop_dynamics`); the
+    controller's states move at their held rates."""
     terms = plant(state.q, state.qd, None)
-    tau_d, f_ext = case.disturbance.at(t)
-    qdd = acceleration(terms, held.tau, tau_d, f_ext)
+    right = u[2] if len(u) > 2 else False
+    qdd = acceleration(terms, held.tau, *case.disturbance.at(u[0], right_limit=right))
     return held.rates._replace(q=state.qd, qd=qdd), held.signals
 
 
@@ -267,7 +275,7 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
     """RK4 at `config.step`: (advance, the outer scan's rows, the integrator's carry).
 
     Each row holds the RK4 inputs of one record interval's steps, (start, middle, end),
-    each (t, (θ_d, θ̇_d, θ̈_d)), and the step length. The last record starts no step,
+    each (t, (θ_d, θ̇_d, θ̈_d), right: True at a step's start), and the step length. The last record starts no step,
     but it takes a row of its own, of zero-length steps, so that its signals come from
     the same scan body as every other record's: one copy of the loop dynamics in the
     compiled graph, not two (the forward and gradient compile in about half the time;
@@ -275,11 +283,13 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
     """
     dtype = reference.q.dtype
     r, sub = config.num_records, config.substeps
+    times = _record_grid(reference, config, reference.time, 0)
     stages = tuple(
         (
             _record_grid(reference, config, reference.time, o),
             tuple(_record_grid(reference, config, x, o)
                   for x in (reference.q, reference.qd, reference.qdd)),
+            jnp.full(times.shape, o == 0),  # a step's start: the plant's limit from the right
         )
         for o in (0, 1, 2)
     )  # fmt: skip
@@ -304,7 +314,7 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
 
         def period(x, u_p):
             held = _hold(rhs.sample, jax.tree.map(lambda a: a[0], u_p[0]), x)
-            f = lambda u_j, y: rhs.between(held, u_j[0], y)
+            f = lambda u_j, y: rhs.between(held, u_j, y)
             x, _ = jax.lax.scan(lambda y, u_j: rk4_step(f, y, step, u_j, has_aux=True), x, u_p)
             return x, held.signals
 
@@ -362,7 +372,7 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
             t_b = jnp.where(p == periods - 1, t1, t0 + (t1 - t0) * (p + 1) / periods)
             held = _hold(rhs.sample, at(t_a), x)
             solver = solver._replace(fresh=solver.fresh | True)
-            out = integrate(lambda t, y: rhs.between(held, t, y), x, solver, t_a, t_b)
+            out = integrate(lambda t, y: rhs.between(held, (t,), y), x, solver, t_a, t_b)
             effort = (evaluations + out.evaluations + 1, limit | out.limit)
             return (out.x, out.solver, *effort), held.signals
 

@@ -24,16 +24,30 @@ def _worst(x: np.ndarray) -> str:
 
 def monte_carlo_correlation(search: Search) -> np.ndarray:
     """(P,) Spearman's ρ between each parameter and the metric over the random search's
-    points (the diverged left out): the Monte-Carlo ranking beside the gradient's."""
+    points (the diverged left out), ties at their average rank: the Monte-Carlo ranking
+    beside the gradient's. A parameter held fixed has ρ = 0; a metric that is constant
+    over the points ranks nothing: every ρ is NaN."""
     keep = np.isfinite(search.random_printed)
-    ranks = lambda x: np.argsort(np.argsort(x, axis=0), axis=0).astype(float)
-    x, y = ranks(search.random_values[keep]), ranks(search.random_printed[keep])
+    values, metric = search.random_values[keep], search.random_printed[keep]
+    if len(metric) < 2 or np.ptp(metric) == 0:
+        return np.full(search.random_values.shape[1], np.nan)
+    x, y = average_ranks(values), average_ranks(metric[:, None])[:, 0]
     x, y = x - x.mean(axis=0), y - y.mean()
     norm = np.sqrt(np.sum(x**2, axis=0) * np.sum(y**2))
     with np.errstate(invalid="ignore", divide="ignore"):
         rho = np.sum(x * y[:, None], axis=0) / norm
-    held = np.ptp(search.random_values[keep], axis=0) == 0 if keep.any() else True
-    return np.where(np.isfinite(rho) & ~held, rho, 0.0)  # a parameter held fixed: 0
+    held = np.ptp(values, axis=0) == 0
+    return np.where(np.isfinite(rho) & ~held, rho, 0.0)
+
+
+def average_ranks(x: np.ndarray) -> np.ndarray:
+    """Ranks (0-based) of each column of (N, P) x, tied values at their average rank."""
+    out = np.empty(x.shape, float)
+    for j in range(x.shape[1]):
+        order = np.argsort(x[:, j], kind="stable")
+        _, first, counts = np.unique(x[order, j], return_index=True, return_counts=True)
+        out[order, j] = np.repeat(first + (counts - 1) / 2, counts)
+    return out
 
 
 def _ranks(x: np.ndarray) -> np.ndarray:
@@ -46,7 +60,11 @@ def agreement(search: Search, top: int = 3) -> str:
     names = np.asarray(search.box.names)
     top = min(top, len(names))
     by_gradient = names[np.argsort(-np.abs(search.sensitivity))][:top]
-    by_mc = names[np.argsort(-np.abs(monte_carlo_correlation(search)))][:top]
+    rho = monte_carlo_correlation(search)
+    if np.isnan(rho).all():
+        return (f"Top {top} by gradient: {', '.join(by_gradient)}; no Monte-Carlo ranking "
+                "(the metric is the same at every random point that did not diverge).")  # fmt: skip
+    by_mc = names[np.argsort(-np.abs(rho))][:top]
     both = [n for n in by_gradient if n in by_mc]
     return (
         f"Top {top} by gradient: {', '.join(by_gradient)}; by Monte Carlo: "
@@ -96,14 +114,16 @@ def worst_case_report(searches: list[Search], metric: str, config_name: str) -> 
         k = int(np.argmax(s.printed))
         r = int(np.argmax(s.random_printed))
         rho = monte_carlo_correlation(s)
-        grad_rank, mc_rank = _ranks(s.sensitivity), _ranks(rho)
+        grad_rank = _ranks(s.sensitivity)
+        mc_rank = _ranks(rho) if np.isfinite(rho).all() else ["-"] * len(rho)
+        rho_text = ["-" if np.isnan(v) else f"{v:+.2f}" for v in rho]
         lines += ["", f"## case {s.controller}: the worst points", ""]
         lines += markdown_table(
             ("parameter", "low", "high", "gradient's worst", "random's worst",
              "sensitivity (Δmetric over the range)", "rank", "Monte-Carlo ρ", "rank"),
             ((n, f"{lo:.4g}", f"{hi:.4g}", f"{s.values[k, j]:.4g}",
               f"{s.random_values[r, j]:.4g}", f"{s.sensitivity[j]:+.3g}", grad_rank[j],
-              f"{rho[j]:+.2f}", mc_rank[j])
+              rho_text[j], mc_rank[j])
              for j, (n, lo, hi) in enumerate(zip(s.box.names, s.box.low, s.box.high,
                                                  strict=True))),
         )  # fmt: skip
