@@ -275,11 +275,12 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
     """RK4 at `config.step`: (advance, the outer scan's rows, the integrator's carry).
 
     Each row holds the RK4 inputs of one record interval's steps, (start, middle, end),
-    each (t, (θ_d, θ̇_d, θ̈_d), right: True at a step's start), and the step length. The last record starts no step,
-    but it takes a row of its own, of zero-length steps, so that its signals come from
-    the same scan body as every other record's: one copy of the loop dynamics in the
-    compiled graph, not two (the forward and gradient compile in about half the time;
-    the row costs `substeps` evaluations of a wasted step, 1/r of the run).
+    each (t, (θ_d, θ̇_d, θ̈_d), right: True at a step's start), and the step length. The
+    last record starts no step, but it takes a row of its own, of zero-length steps, so
+    that its signals come from the same scan body as every other record's: one copy of
+    the loop dynamics in the compiled graph, not two (the forward and gradient compile
+    in about half the time; the row costs `substeps` evaluations of a wasted step, 1/r
+    of the run).
     """
     dtype = reference.q.dtype
     r, sub = config.num_records, config.substeps
