@@ -107,5 +107,9 @@ def test_reparametrisation_round_trips_and_stays_admissible():
     wild_gains = ja.tuning.raw_to_gains(wild, gains)
     assert 0 < float(wild_gains.alpha1) <= 1 and 0 < float(wild_gains.alpha3) <= 1
     assert all(float(jnp.min(getattr(wild_gains, n))) >= 0 for n in NAMES[:-1])
+    zero = ja.paper_case(4).gains  # ε_r = 0 in law (24): softplus⁻¹(0) = -inf, gradient 0
+    with pytest.raises(ValueError, match="eps_r starts at 0"):
+        ja.tuning.check_movable(zero, ("c1", "eps_r"))
+    ja.tuning.check_movable(zero, ("c1", "alpha1"))  # the others can move
     with pytest.raises(ValueError, match="cannot tune"):
         ja.tuning.tune(None, None, None, ("alpha2",), iterations=1, optimizer=optax.sgd(1.0))

@@ -14,6 +14,7 @@ from ._tune import LossWeights as LossWeights
 from ._tune import TuneHistory as TuneHistory
 from ._tune import TuneProblem as TuneProblem
 from ._tune import batch_metrics as batch_metrics
+from ._tune import check_movable as check_movable
 from ._tune import gain_scales as gain_scales
 from ._tune import gains_to_raw as gains_to_raw
 from ._tune import load_gains as load_gains
@@ -31,6 +32,7 @@ __all__ = [
     "TuneHistory",
     "TuneProblem",
     "batch_metrics",
+    "check_movable",
     "compare_gains",
     "gain_scales",
     "gains_to_raw",

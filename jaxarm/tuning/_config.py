@@ -16,7 +16,7 @@ import numpy as np
 
 from ..base._enums import Schedule
 from ..base._files import read_toml
-from ..control._cases import CASE_NAMES, DEFINING_GAINS
+from ..control._cases import CASE_NAMES, DEFINING_GAINS, paper_case
 from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
@@ -32,7 +32,7 @@ from ..variants._validate import (
     unknown,
 )
 from ..variants._variants import make_variants, variant_batch
-from ._tune import TUNABLE_GAINS, LossWeights, TuneProblem
+from ._tune import TUNABLE_GAINS, LossWeights, TuneProblem, check_movable
 
 
 class TuneConfig(NamedTuple):
@@ -120,6 +120,10 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
             f"tune.gains: {defining} define case {t['controller']} "
             f"({CASE_NAMES[t['controller']]}); tuning them would make it another controller"
         )
+    try:
+        check_movable(paper_case(t["controller"]).gains, t["gains"], t["controller"])
+    except ValueError as err:
+        raise ValueError(f"tune.gains: {err}") from None
     if not isinstance(t["variants"], str) or not t["variants"]:
         raise ValueError("tune.variants must name a sweep config to draw variants from")
     t["variants"] = os.path.join(os.path.dirname(os.path.abspath(source)), t["variants"])

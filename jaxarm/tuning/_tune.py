@@ -23,6 +23,7 @@ import optax
 
 from ..base._domain import EXPONENT
 from ..base._enums import Schedule, choices
+from ..base._errors import InputError
 from ..base._files import read_file
 from ..control._cases import (
     GAIN_DOMAINS,
@@ -45,6 +46,26 @@ TUNABLE_GAINS = (
     "eta_w", "eta_a", "eta_b", "eta_delta", "force_gain", "eta_p", "eps_r",
 )  # fmt: skip
 UNIT_INTERVAL_GAINS = tuple(n for n in TUNABLE_GAINS if GAIN_DOMAINS[n] == EXPONENT)
+
+
+def check_movable(gains: Gains, names, controller: int | None = None) -> None:
+    """Refuses a positive gain that starts at 0: every smooth map onto [0, ∞) is at its
+    minimum there, so its gradient is 0 and no step would move it (ε_r = 0 in law (24)).
+
+    Raises:
+        InputError: naming the gain and its start.
+    """
+    for name in names:
+        if name in UNIT_INTERVAL_GAINS:
+            continue
+        value = np.asarray(getattr(gains, name))
+        if np.any(value == 0):
+            where = "" if controller is None else f" in case {controller}"
+            raise InputError(
+                name,
+                f"starts at 0{where}: a gain kept non-negative cannot move from 0 by "
+                "gradient; leave it out, or start it from a positive value",
+            )
 
 
 def _softplus_inverse(x):
@@ -236,6 +257,7 @@ def tune(
     if unknown:
         raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
     start_gains = jax.tree.map(lambda x: x[0], train.cases.gains)
+    check_movable(start_gains, names)  # before anything compiles
     gain_scale = gain_scales(start_gains, names)
     train, heldout = train._replace(gain_scale=gain_scale), heldout._replace(gain_scale=gain_scale)
     raw = gains_to_raw(start_gains, names, gain_scale)
