@@ -168,6 +168,19 @@ def test_monte_carlo_ranking_and_agreement():
     assert sentence.endswith("in both: none.")
 
 
+def test_a_truncated_normal_spans_the_side_its_mass_is_on():
+    """normal(20, 1) truncated below at 24: the interval starts at 24 and ends at the
+    truncated distribution's upper 3-sigma quantile, not at mean + 3 std = 23 (an
+    inverted box); without truncation it is mean ± 3 std."""
+    text = EMPTY + 'k_r = { dist = "normal", mean = 20.0, std = 1.0, low = 24.0 }\n'
+    text += 'initial_offset_z = { dist = "normal", mean = 0.0, std = 0.01 }\n'
+    box = ja.worst_case.uncertainty_box(ja.sweep.parse_sweep_config(tomllib.loads(text)), 4)
+    k = box.names.index("k_r")
+    assert box.low[k] == 24.0 and 24.5 < box.high[k] < 26.0
+    z = box.names.index("initial_offset_z")
+    np.testing.assert_allclose([box.low[z], box.high[z]], [-0.03, 0.03], rtol=1e-9)
+
+
 def test_spearman_ties_take_their_average_rank_and_a_constant_metric_ranks_nothing():
     box = ja.worst_case.Box(("a", "b"), np.zeros(2), np.ones(2), np.zeros(2, bool))
 
@@ -236,6 +249,11 @@ EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"
         (CONFIG, ["--starts", "0"], "--starts must be a positive integer"),
         (CONFIG, ["--iterations", "-1"], "--iterations must be a positive integer"),
         (EMPTY, [], "box of case 4 is empty"),
+        (
+            EMPTY + 'link_diameter = { dist = "normal", mean = 0.2, std = 0.1 }\n',
+            [],
+            "params.link_diameter: the worst-case interval [0, 0.5]",
+        ),
         (CONFIG, ["--cases", "3"], "--cases [3] not among the config's"),
     ],
 )

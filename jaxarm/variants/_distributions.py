@@ -169,8 +169,16 @@ class _Normal(_Kind):
         return np.clip(x, low, high)  # only rounding can step outside
 
     def interval(self, d, domain):
-        lo = d.mean - 3 * d.std if d.low is None else d.low
-        hi = d.mean + 3 * d.std if d.high is None else d.high
+        """The truncation bounds where given; a missing one is the truncated
+        distribution's quantile at the mass of mean ± 3 std (exactly mean ± 3 std
+        without truncation), so the interval always lies on the side its mass does.
+        Clipped to the parameter's domain (the box's check refuses an open end)."""
+        lo_mass, hi_mass = normal_mass(d)
+        tail = statistics.NormalDist().cdf(-3.0)
+        quantile = statistics.NormalDist(d.mean, d.std).inv_cdf
+        at = lambda p: quantile(lo_mass + p * (hi_mass - lo_mass))
+        lo = at(tail) if d.low is None else d.low
+        hi = at(1 - tail) if d.high is None else d.high
         return max(lo, domain.low), min(hi, domain.high), False
 
 

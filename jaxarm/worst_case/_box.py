@@ -65,9 +65,17 @@ def uncertainty_box(config: SweepConfig, controller: int) -> Box:
     for name, d in config.params.items():
         if d.controllers is not None and controller not in d.controllers:
             continue
-        interval = d.interval(PARAMS[name].domain)
+        domain = PARAMS[name].domain
+        interval = d.interval(domain)
         if interval is None:
             continue  # fixed, choice, grid: the drawn values
+        lo, hi = interval[:2]
+        if not (hi > lo and domain.contains(np.asarray([lo, hi])).all()):
+            raise ValueError(
+                f"params.{name}: the worst-case interval [{lo:g}, {hi:g}] of its {d.dist} "
+                f"distribution is empty or leaves the domain {domain}; "
+                "give low and high inside it"
+            )
         names.append(name)
         low.append(interval[0])
         high.append(interval[1])
