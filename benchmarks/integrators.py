@@ -40,6 +40,7 @@ SETTINGS = {
     "bosh3-1e-5-1024": dict(integrator="bosh3", rtol=1e-5, atol=1e-7, max_evaluations=1024),
     "bosh3-1e-5": dict(integrator="bosh3", rtol=1e-5, atol=1e-7),
     "bosh3-1e-4": dict(integrator="bosh3", rtol=1e-4, atol=1e-6),
+    "bosh3-1e-4-1024": dict(integrator="bosh3", rtol=1e-4, atol=1e-6, max_evaluations=1024),
     "dopri5": dict(integrator="dopri5"),
     "dopri5-1e-5": dict(integrator="dopri5", rtol=1e-5, atol=1e-7),
     "dopri5-1024": dict(integrator="dopri5", max_evaluations=1024),
@@ -62,7 +63,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--horizon", type=float, default=100.0)
     ap.add_argument("--reference-step", type=float, default=0.0025)
-    ap.add_argument("--only", default="rk4,bosh3,dopri5", help=f"of {','.join(SETTINGS)}")
+    ap.add_argument(
+        "--only",
+        default="rk4,bosh3,dopri5",
+        help=f"of {','.join(SETTINGS)}; NAME+groups: one batch per controller",
+    )
     ap.add_argument("--groups", action="store_true", help="one batch per controller")
     ap.add_argument("--json", help="write the figures here")
     args = ap.parse_args()
@@ -79,7 +84,8 @@ def main() -> None:
     print(f"reference RK4 {args.reference_step}: {ref_wall:.1f} s", flush=True)
     rows = []
     for name in args.only.split(","):
-        metrics, wall = run(args.horizon, SETTINGS[name], args.groups)
+        grouped = args.groups or name.endswith("+groups")  # "bosh3+groups": by controller
+        metrics, wall = run(args.horizon, SETTINGS[name.removesuffix("+groups")], grouped)
         worst, where = 0.0, None
         for label, m in metrics.items():
             for f in FIELDS:

@@ -74,3 +74,36 @@ def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path
     findings = (out / "findings.md").read_text()
     assert "not evaluated: case 4 diverged at t = " in findings
     assert "nan" not in findings
+
+
+def test_a_divergence_on_another_seed_is_flagged_and_left_out_of_the_claims():
+    """Seed 1 of case 4 diverged, the documented seed 0 did not: the row says how many
+    seeds diverged, the claims on case 4 are decided on the other seeds and say so."""
+    seeds = (0, 1, 2)
+    labels = (2, 3, 4, 5)
+    e_t = {2: 0.009, 3: 0.008, 4: 0.007, 5: 0.0071}
+
+    def metrics(label, diverged):
+        n = len(seeds)
+        values = {f: np.full(n, e_t[label]) for f in ja.sim.Metrics._fields}
+        values["e_f"] = np.full(n, 5.0 if label == 5 else 4.0)
+        values["diverged"] = np.asarray(diverged)
+        values["integration_limit"] = np.zeros(n, bool)
+        return ja.sim.Metrics(**values)
+
+    seed_metrics = {lab: metrics(lab, [False, lab == 4, False]) for lab in labels}
+    first = lambda m: ja.sim.Metrics(*(np.asarray(x)[0] for x in m))
+    record = ja.sim.Records(*(np.zeros((3, 3)) for _ in ja.sim.Records._fields))
+    runs = ja.paper.CaseRuns(
+        records={lab: record for lab in labels},
+        metrics={lab: first(m) for lab, m in seed_metrics.items()},
+        seed_metrics=seed_metrics, seeds=seeds, tuned={lab: False for lab in labels},
+    )  # fmt: skip
+    rows = ja.paper.table_rows(runs, ja.SimConfig(horizon=1.0))
+    row4 = next(r for r in rows if r["case"] == 4)
+    assert not row4["diverged"] and row4["seeds_diverged"] == 1
+    notes = ja.paper.findings(rows, runs)
+    order = next(n for n in notes if n.startswith("E_t case 2 > case 3 > case 4"))
+    assert "holds (2 of 2 seeds; 1 seed(s) not evaluated: a case diverged there" in order
+    within = next(n for n in notes if n.startswith("case 5 within 10 %"))
+    assert "(2 of 2 seeds; 1 seed(s) not evaluated" in within

@@ -185,6 +185,8 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
     for r in rows:
         paper = PAPER_TABLE3.get(2 if r["case"] == LITERAL else r["case"])
         flag = f" (diverged at {r['diverged_at']:g} s)" if r["diverged"] else ""
+        if r["seeds_diverged"] and not r["diverged"]:
+            flag = f" ({r['seeds_diverged']} of {r['seeds']} seeds diverged)"
         cells = [_label(r["case"]) + (" *" if r["tuned"] else "") + flag]
         for i, c in enumerate(COLUMNS):
             ours = f"{r[c]:.4g}"
@@ -218,10 +220,15 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
     return csv_path, md_path
 
 
-def _claim(text: str, holds: np.ndarray, detail: str) -> str:
+def _claim(text: str, holds: np.ndarray, detail: str, evaluated=None) -> str:
+    """The verdict over the seeds `evaluated` (default all); the others are named."""
+    evaluated = np.ones(len(holds), bool) if evaluated is None else np.asarray(evaluated)
+    holds = np.asarray(holds)[evaluated]
     k, n = int(np.sum(holds)), len(holds)
     verdict = "holds" if k == n else "does not hold" if k == 0 else "holds for some seeds"
-    return f"{text}: {verdict} ({k} of {n} seeds; documented seed: {detail})"
+    left = len(evaluated) - n
+    skipped = f"; {left} seed(s) not evaluated: a case diverged there" if left else ""
+    return f"{text}: {verdict} ({k} of {n} seeds{skipped}; documented seed: {detail})"
 
 
 def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
@@ -233,11 +240,17 @@ def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
     out = []
 
     def blocked(labels) -> str | None:
+        """Why a claim on `labels` is not evaluated at all: the documented seed diverged."""
         for lab in labels:
             if by[lab]["diverged"]:
                 when = by[lab]["diverged_at"]
                 return f"not evaluated: case {_label(lab)} diverged at t = {when:g} s"
         return None
+
+    def evaluated(labels) -> np.ndarray:
+        """The seeds on which no case of `labels` diverged."""
+        return ~np.any([np.asarray(runs.seed_metrics[lab].diverged, bool) for lab in labels],
+                       axis=0)  # fmt: skip
 
     for two in (2, LITERAL):
         if all(c in by for c in (two, 3, 4)):
@@ -248,17 +261,19 @@ def findings(rows: list[dict], runs: CaseRuns) -> list[str]:
                 continue
             e = [spread[c]["e_t"] for c in (two, 3, 4)]
             detail = " / ".join(f"{by[c]['E_t']:.4g}" for c in (two, 3, 4)) + " m"
-            out.append(_claim(text, (e[0] > e[1]) & (e[1] > e[2]), detail))
+            out.append(_claim(text, (e[0] > e[1]) & (e[1] > e[2]), detail,
+                              evaluated((two, 3, 4))))  # fmt: skip
     if 4 in by and 5 in by:
         reason = blocked((4, 5))
         if reason:
             out.append(f"case 5 against case 4: {reason}")
         else:
             rel = np.abs(spread[5]["e_t"] - spread[4]["e_t"]) / spread[4]["e_t"]
+            ok = evaluated((4, 5))
             out.append(_claim("case 5 within 10 % of case 4 in E_t", rel < 0.1,
-                              f"{100 * rel[0]:.1f} %"))  # fmt: skip
+                              f"{100 * rel[0]:.1f} %", ok))  # fmt: skip
             out.append(_claim("E_f case 5 > case 4", spread[5]["e_f"] > spread[4]["e_f"],
-                              f"{by[5]['E_f']:.4g} vs {by[4]['E_f']:.4g} N"))  # fmt: skip
+                              f"{by[5]['E_f']:.4g} vs {by[4]['E_f']:.4g} N", ok))  # fmt: skip
     if 2 in by and LITERAL in by and not blocked((2, LITERAL)):
         out.append(
             f"case 2 as read here (C₂∫θ̇_e) and as printed (C₂θ_e): E_t {by[2]['E_t']:.4g} vs "
@@ -310,7 +325,7 @@ def reproduce(
 
     Returns:
         dict with rows, findings, the written paths, the seconds of simulation, and
-        `diverged`: the labels of the runs that diverged.
+        `diverged`: the labels of the runs that diverged on any seed.
     """
     from ..io._plots import case_figures
     from ..io._store import check_output_folder
@@ -333,6 +348,6 @@ def reproduce(
     }
     atomic_write(npz, lambda f: np.savez_compressed(f, **arrays))
     paths = case_figures(runs.records, RUN_NAMES, out_dir) if figures else []
-    diverged = [r["case"] for r in rows if r["diverged"]]
+    diverged = [r["case"] for r in rows if r["seeds_diverged"]]  # on any seed
     return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths],
                 seconds=elapsed, diverged=diverged)  # fmt: skip
