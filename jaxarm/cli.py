@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 import time
@@ -195,6 +196,9 @@ def _worst_case(args) -> int:
     starts = positive_int("--starts", args.starts)
     iterations = positive_int("--iterations", args.iterations)
     rate = positive_number("--learning-rate", args.learning_rate)
+    cost = args.gradient_cost
+    if cost is not None and not (math.isfinite(cost) and cost >= 1):
+        raise ValueError(f"--gradient-cost must be a number >= 1, got {cost!r}")
     cases = config.controllers if args.cases is None else parse_cases(args.cases)
     missing = [c for c in cases if c not in config.controllers]
     if missing:
@@ -208,7 +212,7 @@ def _worst_case(args) -> int:
         searches.append(worst_case_search(
             problem, iterations=iterations, learning_rate=rate, seed=args.seed,
             log=lambda line: print(line, file=sys.stderr, flush=True),
-            checkpoint=os.path.join(args.out, f"search_case{c}.npz"),
+            checkpoint=os.path.join(args.out, f"search_case{c}.npz"), gradient_cost=cost,
         ))  # fmt: skip
         problems.append(problem)
     write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)
@@ -286,6 +290,11 @@ def build_parser() -> argparse.ArgumentParser:
     wc.add_argument("--starts", type=int, default=4, help="starts per controller (default 4)")
     wc.add_argument("--iterations", type=int, default=10, help="Adam steps (default 10)")
     wc.add_argument("--learning-rate", type=float, default=0.3)
+    wc.add_argument(
+        "--gradient-cost", type=float,
+        help="one gradient's cost in forward rollouts, for the random search's budget "
+        "(default: measured once; give it for a rerun that writes the same report)",
+    )  # fmt: skip
     wc.add_argument("--seed", type=int, default=0)
     wc.add_argument(
         "--out", default="results/worst_case",

@@ -140,6 +140,20 @@ def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, 
         run(None, iterations=3)
 
 
+def test_a_given_gradient_cost_makes_the_random_budget_reproducible(problem):
+    """With the cost given, two searches from scratch spend the same random rollouts and
+    find the same; measured (a search of one iteration times one gradient), it is above 1."""
+    given = [ja.worst_case.worst_case_search(problem, iterations=1, learning_rate=1.0,
+                                             gradient_cost=2.5) for _ in range(2)]  # fmt: skip
+    k = len(problem.drawn)
+    assert given[0].rollouts == k * 1 * 2.5 + k
+    np.testing.assert_array_equal(given[0].random_printed, given[1].random_printed)
+    measured = ja.worst_case.worst_case_search(problem, iterations=1, learning_rate=1.0)
+    assert measured.gradient_cost > 1.0
+    with pytest.raises(ValueError, match="gradient_cost must be a number >= 1"):
+        ja.worst_case.worst_case_search(problem, iterations=1, gradient_cost=0.5)
+
+
 def test_worst_traces_are_rerun_and_plotted(problem, finished, tmp_path):
     paths = ja.worst_case.plot_worst_traces(problem, finished, str(tmp_path))
     assert [p.rsplit("/", 1)[1] for p in paths] == [

@@ -92,8 +92,9 @@ def worst_case_report(searches: list[Search], metric: str, config_name: str) -> 
         "",
         "Gradient ascent (Adam on sigmoid coordinates of the box, laws and metrics smoothed) "
         "from K starts drawn as the sweep draws them, against random search over the same box "
-        "with the same compute (one gradient counted as its measured cost in forward "
-        "rollouts). Every value below is re-evaluated with the laws and metrics as printed; "
+        "with the same compute (one gradient counted as its cost in forward rollouts, measured "
+        'or as given: the column "gradient / forward"). Every value below is re-evaluated '
+        "with the laws and metrics as printed; "
         "a run that diverged counts as the worst. A fixed step's divergence is re-run at a "
         'quarter of the step: "diverged" counts the runs that diverge there too (the '
         "system's), \"integration limit\" those that do not (the integrator's: they take "

@@ -230,6 +230,7 @@ def worst_case_search(
     free: tuple[str, ...] | None = None,
     log=None,
     checkpoint: str | None = None,
+    gradient_cost: float | None = None,
 ) -> Search:
     """Gradient ascent of the problem's metric from its K starts, then random search over
     the same box with the same compute, and the sensitivities at the box's centre.
@@ -244,6 +245,10 @@ def worst_case_search(
         checkpoint: an .npz path written after every step (atomically): a search
             interrupted and called again with the same arguments resumes where it
             stopped, and a finished one is read back, not rerun.
+        gradient_cost: one gradient's cost in forward rollouts, which sets the random
+            search's budget. None: measured once (wall time of a gradient over a forward
+            pass, both compiled; stored in the checkpoint, so a resumed search keeps it);
+            a number (at least 1) makes a rerun from scratch give the same report.
 
     Returns:
         `Search`.
@@ -253,7 +258,12 @@ def worst_case_search(
     """
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
         raise InputError("iterations", f"must be a positive integer, got {iterations!r}")
-    key = repr((problem.key, iterations, learning_rate, seed, free))
+    if gradient_cost is not None and not (
+        isinstance(gradient_cost, int | float) and math.isfinite(gradient_cost)
+        and gradient_cost >= 1 and not isinstance(gradient_cost, bool)
+    ):  # fmt: skip
+        raise InputError("gradient_cost", f"must be a number >= 1, got {gradient_cost!r}")
+    key = repr((problem.key, iterations, learning_rate, seed, free, gradient_cost))
     saved = _read_checkpoint(checkpoint, key)
     if "sensitivity" in saved:
         return _search_from(problem, problem.box, saved)
@@ -261,7 +271,9 @@ def worst_case_search(
     mask = np.array([free is None or n in free for n in problem.box.names], float)
     ascent = _Ascent.resume(problem, optax.adam(learning_rate), saved)
     ascent.run(problem, mask, iterations, store, log)
-    if "cost" in saved:
+    if gradient_cost is not None:
+        cost = float(gradient_cost)
+    elif "cost" in saved:
         cost = float(saved["cost"])
     else:
         cost = _gradient_cost(problem, ascent.raw, ascent.grad_seconds)
@@ -371,11 +383,17 @@ class _Ascent:
 
 
 def _gradient_cost(problem: SearchProblem, raw, grad_seconds: list) -> float:
-    """One gradient in forward passes, both timed after their compiles."""
+    """One gradient in forward passes, both timed after their compiles (a search of one
+    iteration timed no gradient after its compile: one is timed here)."""
+    values = problem.box.values(raw)
     t0 = time.perf_counter()
-    jax.block_until_ready(problem.smooth(problem.box.values(raw), *problem.args))
+    jax.block_until_ready(problem.smooth(values, *problem.args))
     forward_s = time.perf_counter() - t0
-    gradient_s = float(np.median(grad_seconds)) if grad_seconds else forward_s
+    if not grad_seconds:
+        t0 = time.perf_counter()
+        jax.block_until_ready(problem.gradient(values, *problem.args))
+        grad_seconds = [time.perf_counter() - t0]
+    gradient_s = float(np.median(grad_seconds))
     return max(1.0, gradient_s / forward_s)
 
 
