@@ -94,6 +94,12 @@ def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
         (["sweep", SMOKE, "--out", str(a_file / "below")], "sweep", "cannot write"),
         (["sweep", str(tmp_path), "--out", str(tmp_path / "o")], "sweep", "is a folder"),
         (["export-urdf", str(tmp_path / "no" / "a.urdf")], "export-urdf", "No such file"),
+        (["export-urdf", str(tmp_path / "a.urdf"), "--link-diameter", "1e100"], "export-urdf",
+         "masses or inertias are not finite and positive"),
+        (["export-urdf", str(tmp_path / "a.urdf"), "--link-diameter", "1e-300"], "export-urdf",
+         "masses or inertias are not finite and positive"),
+        (["reproduce", "--path-duration", "inf", "--out", str(tmp_path / "o")], "reproduce",
+         "path_duration must be a positive number"),
         (["sweep", SMOKE, "--variants", "1000000000", "--out", str(tmp_path / "o")], "sweep",
          "--variants is too large"),
         (["reproduce", "--horizon", "1e9", "--out", str(tmp_path / "o")], "reproduce",
@@ -106,7 +112,7 @@ def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
         code, err = run_cli(argv, capsys)
         assert_one_line_error(code, err, command)
         assert named in err, err
-    assert not (tmp_path / "o").exists()
+    assert not (tmp_path / "o").exists() and not (tmp_path / "a.urdf").exists()
 
 
 def test_tune_checks_its_output_and_config_before_training(tmp_path, capsys):

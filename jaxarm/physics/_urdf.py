@@ -56,6 +56,12 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
     dh = np.asarray(arm.dh, dtype=float)
     inertia = link_inertia(arm)
     mass, com, tensor = (np.asarray(x, dtype=float) for x in inertia)
+    if not (np.all(np.isfinite(mass)) and np.all(mass > 0) and np.all(np.isfinite(tensor))):
+        raise ValueError(
+            "the arm's link masses or inertias are not finite and positive (masses "
+            f"{np.array2string(mass, precision=3)} kg): its link diameters or densities "
+            "are out of any physical range"
+        )
     geo = cylinder_geometry(arm)
     lengths = np.asarray(geo.length, dtype=float)
     start = np.asarray(arm.cylinder_start, dtype=float)
