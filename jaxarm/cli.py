@@ -181,14 +181,13 @@ def _worst_case(args) -> int:
     from .io._store import check_output_folder, write_text
     from .variants._config import load_sweep_config
     from .variants._validate import positive_int, positive_number
-    from .worst_case._box import uncertainty_box
     from .worst_case._report import (
         plot_search,
         plot_worst_traces,
         worst_case_report,
         write_worst_cases_csv,
     )
-    from .worst_case._search import search_problem, worst_case_search
+    from .worst_case._search import check_search, search_problem, worst_case_search
 
     config = load_sweep_config(args.config)
     if args.metric not in set(SearchMetric):
@@ -203,8 +202,8 @@ def _worst_case(args) -> int:
     missing = [c for c in cases if c not in config.controllers]
     if missing:
         raise ValueError(f"--cases {missing} not among the config's {list(config.controllers)}")
-    for c in cases:  # every box is checked before anything compiles
-        uncertainty_box(config, c)
+    for c in cases:  # every search is checked before anything compiles
+        check_search(config, c, args.metric, starts, args.seed)
     check_output_folder(args.out)
     searches, problems = [], []
     for c in cases:

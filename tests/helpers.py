@@ -9,8 +9,9 @@ FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitter
 FAST_COMPILE_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in FAST_COMPILE.items())
 
 
-def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=False) -> None:
-    """Asserts two pytrees have the same structure and allclose leaves, naming the leaf."""
+def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=True) -> None:
+    """Asserts two pytrees have the same structure and allclose leaves, naming the leaf
+    (NaN in the same place in both is equal: a metric undefined in both)."""
     paths, tree = jax.tree_util.tree_flatten_with_path(actual)
     expected_leaves, expected_tree = jax.tree_util.tree_flatten(expected)
     assert tree == expected_tree, f"structures differ: {tree} vs {expected_tree}"

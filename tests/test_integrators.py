@@ -114,6 +114,9 @@ def test_running_out_of_steps_is_a_flag_of_that_variant_alone(arm):
 def test_fixed_step_counts_its_evaluations(arm):
     m = run(arm, ja.stack([ja.paper_case(4)]), ja.SimConfig(horizon=0.5, record=False))
     assert float(m.evaluations[0]) == 4 * 50 and not bool(m.integration_limit[0])
+    # the onset (50 s) lies past the horizon: nothing after it to measure, not 0
+    assert np.isnan(m.max_error_after_onset[0]) and np.isnan(m.settling_time[0])
+    assert np.isfinite(m.e_t[0])
 
 
 def test_the_gradient_through_the_adaptive_steps_matches_central_differences(arm):

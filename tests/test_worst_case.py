@@ -264,6 +264,12 @@ EMPTY = "[sweep]\ncontrollers = [4]\nvariants = 2\n[params]\nonset = 0.2\n"
         (CONFIG, ["--iterations", "-1"], "--iterations must be a positive integer"),
         (EMPTY, [], "box of case 4 is empty"),
         (
+            "[sweep]\ncontrollers = [4]\nvariants = 2\n[sim]\nhorizon = 1.0\n[params]\n"
+            'onset = 5.0\ntorque_scale = { dist = "uniform", low = 0.5, high = 1.5 }\n',
+            [],
+            "max_error_after_onset is undefined where the disturbance switches on at or after",
+        ),
+        (
             EMPTY + 'link_diameter = { dist = "normal", mean = 0.2, std = 0.1 }\n',
             [],
             "params.link_diameter: the worst-case interval [0, 0.5]",

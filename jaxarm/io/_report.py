@@ -68,7 +68,8 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
         controllers: the paper cases, in order.
 
     Returns:
-        Rows with the `SUMMARY_COLUMNS` (statistics NaN when every run diverged).
+        Rows with the `SUMMARY_COLUMNS` (statistics NaN when no run is left: every run
+        diverged, or the metric is undefined over the horizon).
     """
     out = []
     for c in controllers:
@@ -77,6 +78,7 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
         limited = np.asarray(table.get("integration_limit", np.zeros_like(mine)), bool)[mine]
         for column, _, unit in METRIC_COLUMNS:
             x = np.asarray(table[column], float)[mine][~diverged & ~limited]
+            x = x[~np.isnan(x)]  # undefined: the metrics after an onset past the horizon
             stats = (
                 (float(np.median(x)), float(np.percentile(x, 95)), float(np.max(x)))
                 if len(x)

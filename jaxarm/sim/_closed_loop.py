@@ -242,7 +242,8 @@ def simulate(
         (last, acc, _, _), records = jax.lax.scan(outer, (state0, acc0, 0, solver0), rows)
     acc = _metrics.watch_speed(acc, last.qd)  # at the end: inside the scan it cost 45 %
     onset = case.disturbance.onset
-    metrics = _metrics.finish(acc, config.divergence_bound, onset, r + 1, config.speed_bound)
+    metrics = _metrics.finish(acc, config.divergence_bound, onset, r + 1, config.speed_bound,
+                              reference.time[2 * config.substeps * r])  # fmt: skip
     return Rollout(records, metrics)
 
 

@@ -45,7 +45,9 @@ class Metrics(NamedTuple):
         e_x, e_y, e_z: RMS end-effector position error along x, y, z, m (38).
         e_t: RMS total position error ‖p - p_d‖, m (38).
         e_f: RMS force-estimation error ‖F_ext - F̂‖, N (39).
-        max_error_after_onset: largest total position error after the onset, m.
+        max_error_after_onset: largest total position error after the onset, m (NaN:
+            no record lies after the onset, undefined over the horizon; so is
+            `settling_time`).
         settling_time: time after the onset until the error stays below
             `SimConfig.settle_tolerance`, s (0 if it never leaves it).
         peak_torque: largest |τ_i| over the records and joints, N m.
@@ -203,9 +205,13 @@ def watch_speed(acc: Accumulator, qd) -> Accumulator:
     return acc._replace(max_speed=fastest)
 
 
-def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_bound=None):
-    """The metrics of `count` accumulated records."""
+def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_bound=None,
+           last_time=None):  # fmt: skip
+    """The metrics of `count` accumulated records, the last at `last_time` (s): with no
+    record after the onset, the metrics after it are NaN (undefined), not 0."""
     rms = safe_sqrt(acc.sq_error / count)
+    defined = True if last_time is None else last_time > onset
+    after = lambda x: jnp.where(defined, x, jnp.nan)
     diverged = ~acc.finite | ~(acc.max_error <= divergence_bound)
     if speed_bound is not None:
         diverged = diverged | ~(acc.max_speed <= speed_bound)
@@ -215,8 +221,8 @@ def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_b
         e_z=rms[2],
         e_t=safe_sqrt(jnp.sum(acc.sq_error) / count),
         e_f=safe_sqrt(acc.sq_force / count),
-        max_error_after_onset=acc.max_after_onset,
-        settling_time=jnp.maximum(acc.last_violation - onset, 0.0),
+        max_error_after_onset=after(acc.max_after_onset),
+        settling_time=after(jnp.maximum(acc.last_violation - onset, 0.0)),
         peak_torque=acc.peak_torque,
         torque_variation=acc.variation,
         diverged=diverged,

@@ -12,6 +12,7 @@ from ._report import worst_case_report as worst_case_report
 from ._report import write_worst_cases_csv as write_worst_cases_csv
 from ._search import Search as Search
 from ._search import SearchProblem as SearchProblem
+from ._search import check_search as check_search
 from ._search import search_problem as search_problem
 from ._search import worst_case_search as worst_case_search
 
@@ -21,6 +22,7 @@ __all__ = [
     "SearchMetric",
     "SearchProblem",
     "agreement",
+    "check_search",
     "monte_carlo_correlation",
     "plot_search",
     "plot_worst_traces",

@@ -35,6 +35,8 @@ from ..variants._params import apply
 from ..variants._variants import make_variants, variant_batch
 from ._box import Box, uncertainty_box
 
+AFTER_ONSET = ("max_error_after_onset", "settling_time")  # metrics after the onset only
+
 
 class Search(NamedTuple):
     """A worst-case search of one controller.
@@ -150,15 +152,7 @@ def search_problem(
         ValueError: for an unknown metric, a controller not in the config, starts < 1
             or an empty box, before anything compiles.
     """
-    metric = parse(SearchMetric, metric, "metric")
-    if controller not in config.controllers:
-        raise ValueError(f"case {controller} is not among the config's {config.controllers}")
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise InputError("starts", f"must be a positive integer, got {starts!r}")
-    box = uncertainty_box(config, controller)
-    sweep = config._replace(controllers=(controller,), variants=starts)
-    variants = make_variants(sweep, seed)
-    batch = variant_batch(variants, np.arange(starts), unapplied=box.names)
+    metric, box, sweep, variants, batch = _prepare(config, controller, metric, starts, seed)
     reference = make_reference(variants.arm, sweep.sim)
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
@@ -172,6 +166,48 @@ def search_problem(
         printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
         confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer)
     return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm)
+
+
+def _check_defined(metric: str, batch, box: Box, horizon: float) -> None:
+    """Refuses a metric after the onset where some start, or the box, switches the
+    disturbance on at or after the horizon: it is undefined there (NaN)."""
+    if metric not in AFTER_ONSET:
+        return
+    onsets = np.asarray(batch.cases.disturbance.onset, float)
+    if "onset" in box.names:
+        onsets = np.append(onsets, box.high[box.names.index("onset")])
+    if np.any(onsets >= horizon):
+        raise InputError(
+            "metric",
+            f"{metric} is undefined where the disturbance switches on at or after the "
+            f"horizon ({float(np.max(onsets)):g} s >= {horizon:g} s): lengthen the horizon "
+            "or move the onset",
+        )
+
+
+def check_search(config: SweepConfig, controller: int, metric: str, starts: int, seed: int = 0):
+    """Every check of `search_problem`, without its reference or compiles (a command
+    checks all its searches before the first runs).
+
+    Raises:
+        ValueError: as `search_problem`.
+    """
+    _prepare(config, controller, metric, starts, seed)
+
+
+def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, seed: int):
+    """(metric, box, the one-controller sweep, its variants, the starts' batch), checked."""
+    metric = parse(SearchMetric, metric, "metric")
+    if controller not in config.controllers:
+        raise ValueError(f"case {controller} is not among the config's {config.controllers}")
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise InputError("starts", f"must be a positive integer, got {starts!r}")
+    box = uncertainty_box(config, controller)
+    sweep = config._replace(controllers=(controller,), variants=starts)
+    variants = make_variants(sweep, seed)
+    batch = variant_batch(variants, np.arange(starts), unapplied=box.names)
+    _check_defined(metric, batch, box, sweep.sim.horizon)
+    return metric, box, sweep, variants, batch
 
 
 class _Confirmation:
