@@ -49,14 +49,19 @@ def parse_cases(text: str) -> list[int]:
 
 
 def _reproduce(args) -> int:
-    from .paper._reproduce import reproduce
+    from .base._enums import Integrator, parse
+    from .paper._reproduce import REPRODUCE_INTEGRATION, reproduce
     from .sim._closed_loop import SimConfig
     from .tuning._tune import load_gains
 
     cases = parse_cases(args.cases)
+    integrator = parse(Integrator, args.integrator, "--integrator")
+    integration = dict(integrator=integrator)
+    if integrator is not Integrator.RK4:  # the tolerances and budget of reproduce's default
+        integration = {**REPRODUCE_INTEGRATION, **integration}
     config = SimConfig(
         horizon=args.horizon, step=args.step, record_interval=args.record_interval,
-        path_duration=args.path_duration,
+        path_duration=args.path_duration, **integration,
     )  # fmt: skip
     tuned = load_gains(args.gains) if args.gains else None
     result = reproduce(
@@ -244,7 +249,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--seeds", type=int, default=DEFAULT_SEEDS,
         help=f"draws of the wavelet network's a(0) (default {DEFAULT_SEEDS})",
     )  # fmt: skip
-    rep.add_argument("--step", type=float, default=0.01, help="RK4 step, s")
+    rep.add_argument(
+        "--integrator", default="bosh3",
+        help="bosh3 (default: each run's step set by accuracy, rtol 1e-4), dopri5, or rk4 "
+        "(fixed --step, the paper's literal 0.01 s)",
+    )  # fmt: skip
+    rep.add_argument("--step", type=float, default=0.01,
+                     help="RK4 step; the adaptive integrators' first step, s")  # fmt: skip
     rep.add_argument("--record-interval", type=float, default=0.05, help="sampling time, s")
     rep.add_argument("--gains", help="gains.json from `jaxarm tune` (its controller only)")
     rep.add_argument("--no-figures", action="store_true", help="tables only")

@@ -107,6 +107,8 @@ def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
         (["reproduce", "--step", "1e-7", "--out", str(tmp_path / "o")], "reproduce",
          "raise the step"),
         (["reproduce", "--seeds", "0", "--out", str(tmp_path / "o")], "reproduce", "--seeds"),
+        (["reproduce", "--integrator", "euler", "--out", str(tmp_path / "o")], "reproduce",
+         "--integrator must be one of"),
     ]  # fmt: skip
     for argv, command, named in cases:
         code, err = run_cli(argv, capsys)

@@ -55,7 +55,8 @@ def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path
     for name in mine:
         (out / name).write_bytes(b"a user's picture")
     # RK4 at 0.05 s is past the stability limit: case 4 diverges, case 2 too; 1 s is enough.
-    code = main(["reproduce", "--cases", "2,4", "--horizon", "1", "--step", "0.05",
+    code = main(["reproduce", "--cases", "2,4", "--horizon", "1", "--integrator", "rk4",
+                 "--step", "0.05",
                  "--seeds", "2", "--no-figures", "--out", str(out)])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 3 and "diverged" in err and "Traceback" not in err

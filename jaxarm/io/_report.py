@@ -117,7 +117,7 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         f"controllers, seed {variants.seed}",
         "",
         f"{sim.horizon:g} s simulated (path over {sim.path_duration or sim.horizon:g} s), "
-        f"{_integration(sim)}, metrics sampled every {sim.record_interval:g} s; "
+        f"{integration_text(sim)}, metrics sampled every {sim.record_interval:g} s; "
         f"diverged: NaN/inf, a position error above {sim.divergence_bound:g} m or a joint "
         f"speed above {sim.speed_bound:g} rad/s{_confirmed(sim)}; integration limit: "
         f"{_limit(sim)} (the integrator's failure, not the system's). Varied: {varied}.",
@@ -158,7 +158,7 @@ def _limit(sim) -> str:
     return f"diverged at {sim.step:g} s but not at {finer:g} s (metrics of the latter)"
 
 
-def _integration(sim) -> str:
+def integration_text(sim) -> str:
     """How the runs were integrated, in words."""
     sampled = (
         ""

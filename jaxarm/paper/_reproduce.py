@@ -27,7 +27,7 @@ from ..control._cases import (
     paper_cases,
     stack,
 )
-from ..io._report import markdown_table
+from ..io._report import integration_text, markdown_table
 from ..io._store import atomic_write, write_csv, write_text
 from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig, simulate_batch
@@ -39,6 +39,12 @@ from ..variants._validate import positive_int
 COLUMNS = ("E_x", "E_y", "E_z", "E_t", "E_f")
 FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
 LITERAL = "2-literal"  # the run of case 2 with Eq. (36) as printed
+# `jaxarm reproduce`'s integration: Bogacki-Shampine with each run's step set by accuracy.
+# On the paper's arm the step is held by stability, not by the tolerance (rtol 1e-4 and
+# 1e-5 take the same evaluations), and every Table 3 figure agrees with RK4 at 0.0025 s to
+# about 2e-5 (`benchmarks/integrators.py`); the budget covers the initial transient of
+# case 2 as printed, which needs more than 1024 evaluations in one record interval.
+REPRODUCE_INTEGRATION = dict(integrator="bosh3", rtol=1e-4, atol=1e-6, max_evaluations=4096)
 RUN_NAMES = {**CASE_NAMES, LITERAL: "global PID-SMC + AWNN, Eq. (36) as printed"}
 DEFAULT_SEEDS = 5
 # What `reproduce` writes, by exact name: cleared before a run, so a folder never mixes two
@@ -94,7 +100,9 @@ def run_cases(
     show_progress: bool = True,
     dtype=None,
 ) -> CaseRuns:
-    """Runs the cases under `seeds` draws of â(0) as one vmapped batch.
+    """Runs the cases under `seeds` draws of â(0), vmapped: one batch under RK4, one batch
+    per run label (its seeds) under an adaptive integrator, where a batch costs its
+    stiffest member's steps (case 1 takes about 2.5 times the others' evaluations).
 
     Args:
         cases: paper cases.
@@ -114,19 +122,26 @@ def run_cases(
     arm = paper_arm(dtype=dtype)
     reference = make_reference(arm, config)
     seed_list = tuple(WAVELET_SEED + k for k in range(seeds))
-    batch = stack([_case(label, tuned, s, dtype) for label in labels for s in seed_list])
+    groups = [[label] for label in labels] if config.adaptive else [labels]
     progress = (
-        Progress(config.horizon, f"cases {','.join(map(str, cases))} x {seeds} seeds", "s")
+        Progress(
+            config.horizon * len(groups), f"cases {','.join(map(str, cases))} x {seeds} seeds", "s"
+        )  # fmt: skip
         if show_progress
         else None
     )
+    outs = []
     try:
-        out = simulate_batch(
-            arm, batch, reference, config, progress=progress.update if progress else None
-        )
+        for g, group in enumerate(groups):  # same shapes: one compile serves every group
+            batch = stack([_case(label, tuned, s, dtype) for label in group for s in seed_list])
+            update = None
+            if progress:
+                update = lambda t, g=g: progress.update(g * config.horizon + t)
+            outs.append(simulate_batch(arm, batch, reference, config, progress=update))
     finally:
         if progress:
             progress.close()
+    out = jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *outs)
     n = len(seed_list)
     pick = lambda tree, rows: jax.tree.map(lambda x: np.asarray(x[rows]), tree)
     return CaseRuns(
@@ -200,7 +215,7 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
     seeds = rows[0]["seeds"] if rows else 1
     lines = [
         f"Table 3, jaxarm ({config.horizon:g} s simulated of a path over "
-        f"{config.path_duration or config.horizon:g} s, RK4 step {config.step} s, sampled every "
+        f"{config.path_duration or config.horizon:g} s, {integration_text(config)}, sampled every "
         f"{config.record_interval} s) beside the paper; ratio = ours / paper.",
         "",
         f"Ours: the documented â(0) seed ({WAVELET_SEED}), in brackets the range over "
