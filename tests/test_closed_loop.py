@@ -1,5 +1,8 @@
 """The closed loop of Section 4: the paper's qualitative results and bad input."""
 
+import dataclasses
+import re
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -122,3 +125,20 @@ def test_unstack_inverts_stack_and_tuned_gains_reach_their_controller_only():
     assert float(cases[0].gains.k_r) == 0.0 and float(cases[1].gains.k_r) == 20.0
     for one, back in zip(cases, ja.unstack(ja.stack(cases)), strict=True):
         tree_allclose(back, one, rtol=0)
+
+
+def test_a_reference_made_for_another_config_is_refused(arm):
+    config = ja.SimConfig(horizon=0.5, record=False)
+    cases = ja.stack([ja.paper_case(4)])
+    bad = [
+        (dict(step=0.005), "the reference has 201 samples, this SimConfig needs 101"),
+        (dict(path_duration=None), "path_duration None (config: 1000)"),
+        (dict(time_law="linear"), "time_law linear (config: quintic)"),
+        (dict(record_interval=0.1), "record_interval 0.1 (config: 0.05)"),
+    ]
+    for settings, named in bad:
+        reference = ja.make_reference(arm, dataclasses.replace(config, **settings))
+        with pytest.raises(ValueError, match=re.escape(named)):
+            ja.simulate_batch(arm, cases, reference, config)
+        with pytest.raises(ValueError, match="made for another SimConfig|samples"):
+            ja.simulate(arm, ja.paper_case(4), reference, config)

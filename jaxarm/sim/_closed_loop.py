@@ -38,7 +38,7 @@ from ._config import SimConfig
 from ._integrate import rk4_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
-from ._path import Reference
+from ._path import Reference, check_reference_for
 from ._progress import ProgressChannel, progress_channel, report_progress
 
 PROGRESS_EVERY = 100  # records between two progress reports
@@ -206,6 +206,7 @@ def simulate(
         `Rollout`.
     """
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
+    check_reference_for(reference, config)
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
@@ -432,6 +433,7 @@ def simulate_batch(
         `Rollout` with a leading batch axis on every array.
     """
     check_dtypes(arm=arm, cases=cases, reference=reference, model_arm=model_arm)
+    check_reference_for(reference, config)  # here the settings are concrete
     batch = jax.tree.leaves(cases)[0].shape[0]
     batch_arm = arm.dh.ndim == 3
     if batch_arm and arm.dh.shape[0] != batch:

@@ -286,6 +286,9 @@ class Reference(NamedTuple):
         rotation: (3, 3) desired end-effector orientation.
         initial_position: (3,) initial end-effector position, m.
         initial_guess: (6,) IK start for the initial configuration.
+        made_for: (5,) what it was sampled for (`reference_stamp`): step, horizon,
+            record interval, path duration (0: the horizon) and time law; `simulate`
+            refuses a reference made for another `SimConfig`.
     """
 
     time: jax.Array
@@ -296,6 +299,7 @@ class Reference(NamedTuple):
     rotation: jax.Array
     initial_position: jax.Array
     initial_guess: jax.Array
+    made_for: jax.Array
 
 
 def make_reference(
@@ -358,4 +362,53 @@ def make_reference(
         rotation=jnp.asarray(rotation, arm.dtype),
         initial_position=jnp.asarray(initial_position, arm.dtype),
         initial_guess=jnp.asarray(guess, arm.dtype),
+        made_for=jnp.asarray(reference_stamp(config), arm.dtype),
     )
+
+
+STAMP_FIELDS = ("step", "horizon", "record_interval", "path_duration", "time_law")
+
+
+def reference_stamp(config: SimConfig) -> np.ndarray:
+    """(5,) the settings a reference is sampled for, as numbers (see `Reference.made_for`)."""
+    laws = list(TimeLaw)
+    return np.array([config.step, config.horizon, config.record_interval,
+                     config.path_duration or 0.0, laws.index(config.time_law)])  # fmt: skip
+
+
+def check_reference_for(reference: Reference, config: SimConfig) -> None:
+    """Refuses a reference sampled for another config: by its length always, by its
+    settings when they are concrete (outside a trace).
+
+    Raises:
+        ValueError: naming the settings that differ.
+    """
+    samples = 2 * config.num_records * config.substeps + 1
+    if reference.time.shape[-1] != samples:
+        raise ValueError(
+            f"the reference has {reference.time.shape[-1]} samples, this SimConfig needs "
+            f"{samples}: make it with make_reference(arm, config) for the same config"
+        )
+    try:
+        stamp = np.asarray(reference.made_for, float)
+    except (jax.errors.ConcretizationTypeError, jax.errors.TracerArrayConversionError):
+        return  # traced: only the length is known
+    expected = reference_stamp(config)
+    if stamp.shape[-1:] != expected.shape:
+        raise ValueError("the reference's made_for has the wrong shape: use make_reference")
+
+    def text(name, x):
+        if name == "time_law":
+            return list(TimeLaw)[int(round(x))].value
+        return "None" if name == "path_duration" and x == 0 else f"{x:g}"
+
+    differ = [
+        f"{name} {text(name, float(np.ravel(a)[0]))} (config: {text(name, b)})"
+        for name, a, b in zip(STAMP_FIELDS, np.moveaxis(stamp, -1, 0), expected, strict=True)
+        if not np.allclose(a, b, rtol=1e-6, atol=0)
+    ]
+    if differ:
+        raise ValueError(
+            f"the reference was made for another SimConfig: {', '.join(differ)}; make it "
+            "with make_reference(arm, config) for this config"
+        )
