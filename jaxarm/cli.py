@@ -147,7 +147,8 @@ def _tune(args) -> int:
     """`jaxarm tune CONFIG [--iterations K] [--seed S] [--out DIR]`."""
     import jax
 
-    from .io._store import check_output_folder, write_text
+    from .base._budget import check_reference
+    from .io._store import check_output_folder, folder_lock, write_text
     from .tuning._config import load_tune_config, tuning_config, tuning_problem
     from .tuning._report import compare_gains, plot_loss, tune_report
     from .tuning._tune import make_optimizer, save_gains, tune
@@ -158,24 +159,26 @@ def _tune(args) -> int:
         tc = tc._replace(iterations=positive_int("--iterations", args.iterations))
     check_output_folder(args.out)  # before training, not after it
     config = tuning_config(tc.horizon)
-    train = tuning_problem(tc, tc.train_variants, args.seed, config)
-    held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)
-    optimizer = make_optimizer(tc.learning_rate, tc.iterations, tc.schedule, tc.clip_norm)
-    tic = time.perf_counter()
-    tuned, history = tune(
-        train, held, config, tc.gains, iterations=tc.iterations, optimizer=optimizer,
-        weights=tc.weights, log=lambda line: print(line, flush=True),
-    )  # fmt: skip
-    seconds = time.perf_counter() - tic
-    start = jax.tree.map(lambda x: x[0], train.cases.gains)
-    save_gains(os.path.join(args.out, "gains.json"), tuned, tc.controller, tc.gains)
-    plot_loss(history, os.path.join(args.out, "loss.png"))
-    print(
-        f"held-out comparison: {tc.heldout_variants} variants, {tc.heldout_horizon:g} s", flush=True
-    )
-    rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon)
-    text = tune_report(rows, tc, tuned, start, seconds)
-    write_text(os.path.join(args.out, "report.md"), text)
+    check_reference(tuning_config(tc.heldout_horizon))  # the held-out runs, checked now
+    with folder_lock(args.out):
+        train = tuning_problem(tc, tc.train_variants, args.seed, config)
+        held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)
+        optimizer = make_optimizer(tc.learning_rate, tc.iterations, tc.schedule, tc.clip_norm)
+        tic = time.perf_counter()
+        tuned, history = tune(
+            train, held, config, tc.gains, iterations=tc.iterations, optimizer=optimizer,
+            weights=tc.weights, log=lambda line: print(line, flush=True),
+        )  # fmt: skip
+        seconds = time.perf_counter() - tic
+        start = jax.tree.map(lambda x: x[0], train.cases.gains)
+        print(f"held-out comparison: {tc.heldout_variants} variants, {tc.heldout_horizon:g} s",
+              flush=True)  # fmt: skip
+        rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon)
+        text = tune_report(rows, tc, tuned, start, seconds)
+        # every file once everything is computed: no new gains beside an old report
+        save_gains(os.path.join(args.out, "gains.json"), tuned, tc.controller, tc.gains)
+        plot_loss(history, os.path.join(args.out, "loss.png"))
+        write_text(os.path.join(args.out, "report.md"), text)
     print(text)
     return 0
 
@@ -183,7 +186,7 @@ def _tune(args) -> int:
 def _worst_case(args) -> int:
     """`jaxarm worst-case CONFIG [--cases C] [--metric M] [--starts K] [--iterations N] ...`."""
     from .base._enums import SearchMetric, choices
-    from .io._store import check_output_folder, write_text
+    from .io._store import check_output_folder, folder_lock, write_text
     from .variants._config import load_sweep_config
     from .variants._validate import positive_int, positive_number
     from .worst_case._report import (
@@ -210,22 +213,23 @@ def _worst_case(args) -> int:
     for c in cases:  # every search is checked before anything compiles
         check_search(config, c, args.metric, starts, args.seed)
     check_output_folder(args.out)
-    searches, problems = [], []
-    for c in cases:
-        problem = search_problem(config, c, metric=args.metric, starts=starts, seed=args.seed)
-        searches.append(worst_case_search(
-            problem, iterations=iterations, learning_rate=rate, seed=args.seed,
-            log=lambda line: print(line, file=sys.stderr, flush=True),
-            checkpoint=os.path.join(args.out, f"search_case{c}.npz"), gradient_cost=cost,
-        ))  # fmt: skip
-        problems.append(problem)
-    write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)
-    text = worst_case_report(searches, args.metric, config.name)
-    write_text(os.path.join(args.out, "report.md"), text)
-    plot_search(searches, args.metric, args.out)
-    if not args.no_traces:
-        for problem, search in zip(problems, searches, strict=True):
-            plot_worst_traces(problem, search, args.out)
+    with folder_lock(args.out):
+        searches, problems = [], []
+        for c in cases:
+            problem = search_problem(config, c, metric=args.metric, starts=starts, seed=args.seed)
+            searches.append(worst_case_search(
+                problem, iterations=iterations, learning_rate=rate, seed=args.seed,
+                log=lambda line: print(line, file=sys.stderr, flush=True),
+                checkpoint=os.path.join(args.out, f"search_case{c}.npz"), gradient_cost=cost,
+            ))  # fmt: skip
+            problems.append(problem)
+        write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)
+        text = worst_case_report(searches, args.metric, config.name)
+        write_text(os.path.join(args.out, "report.md"), text)
+        plot_search(searches, args.metric, args.out)
+        if not args.no_traces:
+            for problem, search in zip(problems, searches, strict=True):
+                plot_worst_traces(problem, search, args.out)
     print(text)
     return 0
 

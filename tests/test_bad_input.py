@@ -189,6 +189,25 @@ def test_a_second_writer_and_another_chunk_size_are_refused(tmp_path):
         ja.sweep.run_sweep(config._replace(chunk=4), str(folder), progress=False, max_chunks=0)
 
 
+def test_every_command_that_writes_a_folder_locks_it(tmp_path, capsys):
+    """reproduce, tune and worst-case refuse a folder another writer holds, as sweep does,
+    in one line and before anything runs."""
+    folder = tmp_path / "held"
+    folder.mkdir()
+    tune_toml = os.path.join(ROOT, "sweeps", "tune.toml")
+    commands = [
+        (["reproduce", "--horizon", "1", "--no-figures"], "reproduce"),
+        (["tune", tune_toml, "--iterations", "1"], "tune"),
+        (["worst-case", SMOKE, "--iterations", "1"], "worst-case"),
+    ]
+    with ja.io.folder_lock(str(folder)):
+        for argv, command in commands:
+            code, err = run_cli([*argv, "--out", str(folder)], capsys)
+            assert_one_line_error(code, err, command)
+            assert "is in use by jaxarm pid" in err, err
+    assert sorted(p.name for p in folder.iterdir()) == [".lock"]  # nothing written
+
+
 # -- 9. the Python API names what is wrong --------------------------------------------------
 
 

@@ -342,13 +342,20 @@ def reproduce(
         dict with rows, findings, the written paths, the seconds of simulation, and
         `diverged`: the labels of the runs that diverged on any seed.
     """
-    from ..io._plots import case_figures
-    from ..io._store import check_output_folder
+    from ..io._store import check_output_folder, folder_lock
 
     positive_int("seeds", seeds)
     check_reference(config)  # what will not fit is refused before the folder is touched
     check_records(config, len(run_labels(cases, literal)) * seeds)
     check_output_folder(out_dir)
+    with folder_lock(out_dir):  # one writer per folder, as a sweep's
+        return _reproduce_into(cases, out_dir, config, tuned, gains_path, seeds, literal,
+                               figures)  # fmt: skip
+
+
+def _reproduce_into(cases, out_dir, config, tuned, gains_path, seeds, literal, figures):
+    from ..io._plots import case_figures
+
     clear_outputs(out_dir)
     start = time.perf_counter()
     runs = run_cases(cases, config, tuned=tuned, seeds=seeds, literal=literal)

@@ -173,9 +173,10 @@ def _check_defined(metric: str, batch, box: Box, horizon: float) -> None:
     disturbance on at or after the horizon: it is undefined there (NaN)."""
     if metric not in AFTER_ONSET:
         return
-    onsets = np.asarray(batch.cases.disturbance.onset, float)
-    if "onset" in box.names:
-        onsets = np.append(onsets, box.high[box.names.index("onset")])
+    if "onset" in box.names:  # searched: the cases hold the base value, unapplied
+        onsets = np.asarray([box.high[box.names.index("onset")]])
+    else:
+        onsets = np.asarray(batch.cases.disturbance.onset, float)
     if np.any(onsets >= horizon):
         raise InputError(
             "metric",
