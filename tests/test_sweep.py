@@ -359,6 +359,13 @@ BAD = [
     ('[sweep]\ncontrollers = [1]\nvariants = 2\n[params]\n'
      'force_scale = { dist = "choice", values = [] }\n', "force_scale.values"),
     ("[sweep]\ncontrollers = [1]\nvariants = 2\n[params]\nonset = true\n", "params.onset"),
+    # a parameter may not change a gain that defines a case (the runs keep its label)
+    ('[sweep]\ncontrollers = [1, 2, 4]\nvariants = 2\n[params]\n'
+     'k_r = { dist = "uniform", low = 20.0, high = 35.0 }\n',
+     r"params.k_r would change k_r of case 1 .* defined by k_r = 0; .*controllers = \[2, 4\]"),
+    ('[sweep]\ncontrollers = [2, 4]\nvariants = 2\n[params]\n'
+     'c3 = { dist = "uniform", low = 1.0, high = 3.0 }\n', "c3 of case 2 .* defined by c3 = 0"),
+    ("[sweep]\ncontrollers = [3]\nvariants = 2\n[params]\nc3 = 1.0\n", "c3 of case 3"),
 ]  # fmt: skip
 
 

@@ -24,7 +24,7 @@ from typing import Any, NamedTuple
 
 from ..base._budget import check_reference, check_sweep
 from ..base._files import read_toml
-from ..control._cases import CASE_NAMES
+from ..control._cases import CASE_NAMES, DEFINING_GAINS, paper_case
 from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
 from ._distributions import KINDS, Distribution, grid_size
@@ -138,7 +138,29 @@ def parse_distribution(
             raise ValueError(f"{where}.controllers: {extra} not among sweep.controllers")
     d = Distribution(**fields)
     d.check(where, name, domain)
+    check_no_redefinition(where, name, d.controllers or controllers)
     return d
+
+
+def check_no_redefinition(where: str, name: str, controllers) -> None:
+    """Refuses a parameter that would change a gain that defines one of `controllers`
+    (K_r = η_δ = 0 make law (13) of case 1; α₁ = 1, c₃ = 0 case 2's surface; c₃ = 0 case
+    3's): the runs would carry the case's label and be another controller. Sweeps, tuning
+    variants and worst-case boxes all come through here.
+
+    Raises:
+        ValueError: naming the parameter, the case and the defining value.
+    """
+    for c in controllers:
+        for gain in DEFINING_GAINS.get(c, ()):
+            if f"gains.{gain}" in PARAMS[name].targets:
+                value = float(getattr(paper_case(c).gains, gain))
+                others = [k for k in controllers if gain not in DEFINING_GAINS.get(k, ())]
+                raise ValueError(
+                    f"{where} would change {gain} of case {c} ({CASE_NAMES[c]}), which is "
+                    f"defined by {gain} = {value:g}; restrict it to the cases it does not "
+                    f"define, e.g. controllers = {others}"
+                )
 
 
 def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
