@@ -210,8 +210,10 @@ def _worst_case(args) -> int:
     missing = [c for c in cases if c not in config.controllers]
     if missing:
         raise ValueError(f"--cases {missing} not among the config's {list(config.controllers)}")
-    for c in cases:  # every search is checked before anything compiles
-        check_search(config, c, args.metric, starts, args.seed)
+    checkpoint = lambda c: os.path.join(args.out, f"search_case{c}.npz")
+    for c in cases:  # every search (and checkpoint) is checked before anything compiles
+        check_search(config, c, args.metric, starts, args.seed, checkpoint=checkpoint(c),
+                     iterations=iterations, learning_rate=rate, gradient_cost=cost)  # fmt: skip
     check_output_folder(args.out)
     with folder_lock(args.out):
         searches, problems = [], []
@@ -220,7 +222,7 @@ def _worst_case(args) -> int:
             searches.append(worst_case_search(
                 problem, iterations=iterations, learning_rate=rate, seed=args.seed,
                 log=lambda line: print(line, file=sys.stderr, flush=True),
-                checkpoint=os.path.join(args.out, f"search_case{c}.npz"), gradient_cost=cost,
+                checkpoint=checkpoint(c), gradient_cost=cost,
             ))  # fmt: skip
             problems.append(problem)
         write_worst_cases_csv(os.path.join(args.out, "worst_cases.csv"), searches)

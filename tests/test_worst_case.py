@@ -285,3 +285,15 @@ def test_bad_input_is_one_line_before_compiling(tmp_path, capsys, text, argv, na
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("jaxarm worst-case: error:") and named in err[0]
     assert not out.exists()
+
+
+def test_a_foreign_checkpoint_of_a_later_case_is_refused_before_the_first_runs(tmp_path, capsys):
+    path = tmp_path / "box.toml"
+    path.write_text(CONFIG.replace("controllers = [4]", "controllers = [2, 4]"))
+    out = tmp_path / "out"
+    out.mkdir()
+    np.savez(out / "search_case4.npz", key=np.asarray("another search"))
+    assert main(["worst-case", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "search_case4.npz holds another search" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == ["search_case4.npz"]  # case 2 never ran

@@ -159,8 +159,7 @@ def search_problem(
     drawn = np.stack([batch.values[n] for n in box.names], axis=1)
     options = tuple(sorted((compiler_options or {}).items()))
     compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
-    key = repr((controller, metric, starts, seed, sweep.sim, box.names, drawn.tolist(),
-                box.low.tolist(), box.high.tolist()))  # fmt: skip
+    key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
     confirm, finer = None, sweep.sim.confirming()
     if finer is not None:
         printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
@@ -186,14 +185,40 @@ def _check_defined(metric: str, batch, box: Box, horizon: float) -> None:
         )
 
 
-def check_search(config: SweepConfig, controller: int, metric: str, starts: int, seed: int = 0):
-    """Every check of `search_problem`, without its reference or compiles (a command
-    checks all its searches before the first runs).
+def _problem_key(controller, metric, starts, seed, sweep, box, drawn) -> str:
+    return repr((controller, metric, starts, seed, sweep.sim, box.names, drawn.tolist(),
+                 box.low.tolist(), box.high.tolist()))  # fmt: skip
+
+
+def _search_key(problem_key, iterations, learning_rate, seed, free, gradient_cost) -> str:
+    return repr((problem_key, iterations, learning_rate, seed, free, gradient_cost))
+
+
+def check_search(
+    config: SweepConfig,
+    controller: int,
+    metric: str,
+    starts: int,
+    seed: int = 0,
+    *,
+    checkpoint: str | None = None,
+    iterations: int = 10,
+    learning_rate: float = 0.3,
+    free: tuple[str, ...] | None = None,
+    gradient_cost: float | None = None,
+) -> None:
+    """Every check of `search_problem`, and that `checkpoint` (if it exists) holds this
+    search, without a reference or a compile: a command checks all its searches before
+    the first runs. The keywords are `worst_case_search`'s.
 
     Raises:
-        ValueError: as `search_problem`.
+        ValueError: as `search_problem`, or for a checkpoint of another search.
     """
-    _prepare(config, controller, metric, starts, seed)
+    metric, box, sweep, _, batch = _prepare(config, controller, metric, starts, seed)
+    drawn = np.stack([batch.values[n] for n in box.names], axis=1)
+    key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
+    _read_checkpoint(checkpoint, _search_key(key, iterations, learning_rate, seed, free,
+                                             gradient_cost))  # fmt: skip
 
 
 def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, seed: int):
@@ -300,7 +325,7 @@ def worst_case_search(
         and gradient_cost >= 1 and not isinstance(gradient_cost, bool)
     ):  # fmt: skip
         raise InputError("gradient_cost", f"must be a number >= 1, got {gradient_cost!r}")
-    key = repr((problem.key, iterations, learning_rate, seed, free, gradient_cost))
+    key = _search_key(problem.key, iterations, learning_rate, seed, free, gradient_cost)
     saved = _read_checkpoint(checkpoint, key)
     if "sensitivity" in saved:
         return _search_from(problem, problem.box, saved)
