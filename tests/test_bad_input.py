@@ -86,6 +86,22 @@ def test_bad_gains_files_are_one_line_errors(tmp_path, capsys, gains, named):
     assert not out.exists()  # the refused run created nothing
 
 
+def test_gains_for_a_controller_not_run_are_refused(tmp_path, capsys):
+    path = tmp_path / "gains.json"
+    ja.tuning.save_gains(str(path), ja.paper_case(4).gains, 4, ("c1",))
+    out = tmp_path / "out"
+    for argv in (["reproduce", "--cases", "1,2"], ["sweep", SMOKE, "--variants", "1"]):
+        if argv[0] == "sweep":
+            text = open(SMOKE).read().replace("controllers = [1, 2, 3, 4]", "controllers = [1, 2]")
+            text = text.replace("controllers = [2, 3, 4] }", "controllers = [2] }")
+            (tmp_path / "s.toml").write_text(text)
+            argv = ["sweep", str(tmp_path / "s.toml")]
+        code, err = run_cli([*argv, "--gains", str(path), "--out", str(out)], capsys)
+        assert_one_line_error(code, err, argv[0])
+        assert "tuned for case 4" in err and "none of the cases run (1, 2)" in err, err
+        assert not out.exists()
+
+
 def test_bad_paths_and_sizes_are_one_line_errors(tmp_path, capsys):
     a_file = tmp_path / "file"
     a_file.write_text("x")

@@ -328,6 +328,24 @@ def paper_cases(
     ]
 
 
+def check_gains_reach(tuned: TunedGains | None, numbers) -> None:
+    """Refuses gains tuned for a controller that none of the cases `numbers` runs: they
+    would be ignored without a word.
+
+    Raises:
+        ValueError: naming the gains' controller and the cases run.
+    """
+    if tuned is None:
+        return
+    reached = SAME_CONTROLLER[tuned.controller]
+    if not set(reached) & set(numbers):
+        raise ValueError(
+            f"the gains are tuned for case {tuned.controller} ({CASE_NAMES[tuned.controller]}),"
+            f" which none of the cases run ({', '.join(map(str, numbers))}) uses: run case(s) "
+            f"{', '.join(map(str, reached))} too, or leave the gains out"
+        )
+
+
 def stack(trees):
     """Stacks pytrees of equal structure along a new leading batch axis."""
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)

@@ -22,6 +22,7 @@ from ..control._cases import (
     WAVELET_SEED,
     Case,
     TunedGains,
+    check_gains_reach,
     gains_for,
     paper_case,
     paper_cases,
@@ -117,6 +118,7 @@ def run_cases(
         `CaseRuns`.
     """
     positive_int("seeds", seeds)
+    check_gains_reach(tuned, cases)
     labels = run_labels(cases, literal)
     check_records(config, len(labels) * seeds)  # before the reference is computed
     arm = paper_arm(dtype=dtype)
@@ -345,6 +347,7 @@ def reproduce(
     from ..io._store import check_output_folder, folder_lock
 
     positive_int("seeds", seeds)
+    check_gains_reach(tuned, cases)
     check_reference(config)  # what will not fit is refused before the folder is touched
     check_records(config, len(run_labels(cases, literal)) * seeds)
     check_output_folder(out_dir)

@@ -11,7 +11,7 @@ import jax
 import numpy as np
 
 from ..base._dtypes import float_dtype
-from ..control._cases import Case, TunedGains, paper_cases
+from ..control._cases import Case, TunedGains, check_gains_reach, paper_cases
 from ..physics._arm import Arm, paper_arm
 from ._config import SweepConfig
 from ._distributions import grid_size, uniforms
@@ -127,6 +127,7 @@ def make_variants(
         )
     dtype = float_dtype(dtype)
     samples = sample_variants(config, seed)
+    check_gains_reach(gains, config.controllers)
     cases = paper_cases(config.controllers, gains, dtype=dtype)
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
     return Variants(config, int(seed), samples, base, paper_arm(dtype=dtype), gains)
