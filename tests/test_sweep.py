@@ -408,7 +408,7 @@ def test_cli_refuses_a_bad_config(tmp_path, capsys):
 def test_draws_depend_on_seed_name_and_index_only():
     base = "[sweep]\ncontrollers = [1, 4]\nvariants = {n}\n[params]\n"
     params = ('onset = { dist = "uniform", low = 1.0, high = 2.0 }\n'
-              'k_r = { dist = "normal", mean = 30.0, std = 3.0, low = 25.0 }\n'
+              'k_r = { dist = "normal", mean = 30.0, std = 3.0, low = 25.0, controllers = [4] }\n'
               'c1 = { dist = "grid", values = [8.0, 9.0] }\n'
               'c2 = { dist = "grid", values = [5.0, 6.0, 7.0] }\n')  # fmt: skip
     short = ja.variants.sample_variants(parse(base.format(n=5) + params), 3)
