@@ -96,8 +96,8 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     model_terms = terms if model is None else model(state.q, state.qd, sf.qd_r)
     with jax.named_scope("control_law"):
         tau = control_torque(case, smoothing, model_terms, state, sf)
-    tau_d, f_ext = case.disturbance.at(t)
-    if len(inputs) > 2:  # the plant integrates from t on: the limit from the right
+    tau_d, f_ext = case.disturbance.at(t)  # the signals keep the value at t itself
+    if _starts_step(inputs):  # the plant integrates from t on: the limit from the right
         qdd = acceleration(terms, tau, *case.disturbance.at(t, right_limit=inputs[2]))
     else:
         qdd = acceleration(terms, tau, tau_d, f_ext)
@@ -107,6 +107,12 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
         state.qd, qdd, sf.d_error, sf.d_rate, sf.d_surface, rates.net, rates.delta, rates.force
     )
     return derivative, Signals(tau, sf.s, f_ext, terms.position)
+
+
+def _starts_step(inputs) -> bool:
+    """Whether the loop's inputs carry the fixed step's right-limit flag (see
+    `loop_dynamics`); the adaptive pairs restart at the onset instead."""
+    return len(inputs) > 2
 
 
 class Held(NamedTuple):
@@ -142,7 +148,7 @@ def _held_dynamics(plant, case: Case, held: Held, u, state: LoopState):
     disturbance at u = (t,) or (t, desired, right) (see `loop_dynamics`); the
     controller's states move at their held rates."""
     terms = plant(state.q, state.qd, None)
-    right = u[2] if len(u) > 2 else False
+    right = u[2] if _starts_step(u) else False
     qdd = acceleration(terms, held.tau, *case.disturbance.at(u[0], right_limit=right))
     return held.rates._replace(q=state.qd, qd=qdd), held.signals
 
@@ -286,16 +292,14 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
     """
     dtype = reference.q.dtype
     r, sub = config.num_records, config.substeps
-    times = _record_grid(reference, config, reference.time, 0)
-    stages = tuple(
-        (
-            _record_grid(reference, config, reference.time, o),
-            tuple(_record_grid(reference, config, x, o)
-                  for x in (reference.q, reference.qd, reference.qdd)),
-            jnp.full(times.shape, o == 0),  # a step's start: the plant's limit from the right
-        )
-        for o in (0, 1, 2)
-    )  # fmt: skip
+
+    def stage(o):
+        times = _record_grid(reference, config, reference.time, o)
+        desired = tuple(_record_grid(reference, config, x, o)
+                        for x in (reference.q, reference.qd, reference.qdd))  # fmt: skip
+        return times, desired, jnp.full(times.shape, o == 0)  # a step's start: right limit
+
+    stages = tuple(stage(o) for o in (0, 1, 2))
     steps = jnp.concatenate(
         [jnp.full((r,), jnp.asarray(config.step, dtype)), jnp.zeros((1,), dtype)]
     )
