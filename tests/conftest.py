@@ -13,6 +13,15 @@ if _OWN_CACHE:
         "JAXARM_TEST_CACHE"
     ) or tempfile.mkdtemp(prefix="jaxarm-xla-cache-")
 
+# Compiling is most of the suite's time (a closed-loop program takes ~11 s to compile and
+# ~0.6 s to run 20 s of the scenario): every test process, and the processes it starts,
+# compiles with LLVM at -O0 and XLA's classic emitters, about a third of the compile, the
+# same numbers to rounding. JAXARM_TEST_XLA_FLAGS overrides it ("" for XLA's defaults).
+from helpers import FAST_COMPILE_FLAGS  # noqa: E402
+
+_TEST_FLAGS = os.environ.get("JAXARM_TEST_XLA_FLAGS", FAST_COMPILE_FLAGS)
+os.environ["XLA_FLAGS"] = " ".join(filter(None, (os.environ.get("XLA_FLAGS", ""), _TEST_FLAGS)))
+
 import jax  # noqa: E402
 import pytest  # noqa: E402
 

@@ -14,14 +14,12 @@ import time
 
 import numpy as np
 import pytest
-from helpers import FAST_COMPILE_FLAGS
 
 import jaxarm as ja
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
 SIZE = ["--variants", "2", "--chunk", "4"]  # 8 runs in 2 chunks
-FLAGS = FAST_COMPILE_FLAGS
 PARAMETERS = ("variant", "controller", "diverged", *ja.sweep.load_sweep_config(SMOKE).params)
 
 
@@ -36,7 +34,8 @@ def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subproces
     if process is not None:
         argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
                  "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
-    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={devices} {FLAGS}")
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}"
+    env = dict(os.environ, XLA_FLAGS=flags)
     return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)  # fmt: skip
 

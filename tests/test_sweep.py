@@ -92,7 +92,8 @@ def sharded(tmp_path_factory):
     folder = tmp_path_factory.mktemp("sharded")
     (folder / "config.toml").write_text(config_text())
     (folder / "run.py").write_text(SHARDED)
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=8")
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=8"
+    env = dict(os.environ, XLA_FLAGS=flags)
     process = subprocess.Popen(
         [
             sys.executable,
