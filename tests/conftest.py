@@ -15,11 +15,11 @@ if _OWN_CACHE:
 
 # Compiling is most of the suite's time (a closed-loop program takes ~11 s to compile and
 # ~0.6 s to run 20 s of the scenario): every test process, and the processes it starts,
-# compiles with LLVM at -O0 and XLA's classic emitters, about a third of the compile, the
-# same numbers to rounding. JAXARM_TEST_XLA_FLAGS overrides it ("" for XLA's defaults).
-from helpers import FAST_COMPILE_FLAGS  # noqa: E402
+# compiles with `SUITE_XLA_FLAGS`, the same numbers to rounding.
+# JAXARM_TEST_XLA_FLAGS overrides them ("" for XLA's defaults).
+from helpers import SUITE_XLA_FLAGS  # noqa: E402
 
-_TEST_FLAGS = os.environ.get("JAXARM_TEST_XLA_FLAGS", FAST_COMPILE_FLAGS)
+_TEST_FLAGS = os.environ.get("JAXARM_TEST_XLA_FLAGS", SUITE_XLA_FLAGS)
 os.environ["XLA_FLAGS"] = " ".join(filter(None, (os.environ.get("XLA_FLAGS", ""), _TEST_FLAGS)))
 
 import jax  # noqa: E402

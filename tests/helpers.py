@@ -8,6 +8,11 @@ import numpy as np
 FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 FAST_COMPILE_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in FAST_COMPILE.items())
 
+# The whole suite's XLA flags (conftest sets them before jax is imported): the classic
+# emitters alone halve a closed loop's compile (11 s to 6 s) and run it as fast; LLVM -O0
+# too would cut the compile further but make the long runs several times slower.
+SUITE_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false"
+
 
 def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=True) -> None:
     """Asserts two pytrees have the same structure and allclose leaves, naming the leaf

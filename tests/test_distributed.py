@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers import FAST_COMPILE_FLAGS
 
 import jaxarm as ja
 
@@ -34,7 +35,9 @@ def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subproces
     if process is not None:
         argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
                  "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
-    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}"
+    # short runs: compiling is the time, and LLVM -O0 halves it
+    flags = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE_FLAGS}"
+    flags += f" --xla_force_host_platform_device_count={devices}"
     env = dict(os.environ, XLA_FLAGS=flags)
     return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)  # fmt: skip

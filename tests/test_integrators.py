@@ -5,7 +5,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import tree_allclose
 
 import jaxarm as ja
 
@@ -147,14 +146,19 @@ def test_the_gradient_through_the_adaptive_steps_matches_central_differences(arm
 
 
 def test_an_adaptive_batch_is_its_runs_one_at_a_time(arm):
-    """Each variant keeps its own steps in a batch: the batch equals its runs alone to
-    rounding (XLA batches the arithmetic differently), far inside the tolerance."""
+    """Each variant keeps its own steps in a batch: its evaluations are its own, not the
+    batch's largest, and its metrics are its run alone's far inside the tolerance. Not to
+    rounding: XLA rounds a batch and a lone run differently, and a rounding difference
+    can flip a step's acceptance (the counts may differ by a few steps)."""
     config = ja.SimConfig(horizon=1.0, record=False, integrator="bosh3")
     cases = [ja.paper_case(4), ja.paper_case(4, k_r=60.0), ja.paper_case(1)]
     batch = run(arm, ja.stack(cases), config)
+    assert len(set(np.asarray(batch.evaluations).tolist())) == len(cases)
     for i, case in enumerate(cases):
         alone = run(arm, ja.stack([case]), config)
-        tree_allclose(jax.tree.map(lambda a, i=i: a[i : i + 1], batch), alone, rtol=1e-7)
+        mine = jax.tree.map(lambda a, i=i: a[i : i + 1], batch)
+        np.testing.assert_allclose(mine.evaluations, alone.evaluations, rtol=0.05)
+        assert_metrics_close(mine, alone, rtol=1e-6)
 
 
 @pytest.mark.parametrize("bad", [dict(integrator="euler"), dict(max_evaluations=0),

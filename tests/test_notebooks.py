@@ -3,6 +3,7 @@
 import pathlib
 
 import pytest
+from helpers import FAST_COMPILE_FLAGS
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -25,6 +26,10 @@ def test_notebooks_are_committed_without_outputs():
 def test_notebook_runs_in_short_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JAXARM_SMOKE", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    if path.stem.startswith(("03", "04", "05")):
+        # Their short runs are a few hundred steps: compiling (a sweep chunk over plant
+        # variants; a gradient) is nearly all the time, and LLVM -O0 halves it.
+        monkeypatch.setenv("XLA_FLAGS", FAST_COMPILE_FLAGS)
     notebook = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
         notebook,
