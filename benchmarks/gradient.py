@@ -2,7 +2,7 @@
 
     python benchmarks/gradient.py [--horizon 10] [--batches 1,16,64] [--norm-horizons 5,10,20,40]
                                   [--dynamics recursive,autodiff] [--floor-batches 1,16,64]
-                                  [--json PATH]
+                                  [--integrators rk4,bosh3] [--json PATH]
 
 The issue asks for 1000 s rollouts; on a 2-core CPU a 1000 s forward pass of one
 variant takes about a minute, so the default horizon is shorter: pass --horizon 1000
@@ -10,7 +10,10 @@ on a faster machine. Memory is XLA's own account of the compiled gradient
 (arguments, outputs and temporaries, `Compiled.memory_analysis()`); the checkpointed
 scan keeps one loop state per record, so memory grows linearly with the horizon: the
 horizon table gives the slope. `--dynamics` runs the timing rows with each plant, the
-package's recursive one and the autodiff oracle, side by side.
+package's recursive one and the autodiff oracle, side by side. `--integrators` adds rows
+through an adaptive pair (recursive plant): reverse mode needs a bounded loop, so each
+record interval runs `GRADIENT_BUDGET` evaluations whatever the variant needs
+(`SimConfig(differentiable=True)`); RK4 at 0.01 s takes 20 per interval.
 
 The floor table: a scan of RK4 steps of case 4's closed loop (smooth, recursive
 plant) against a scan that also takes each step's vjp (`jax.vjp`, cotangent ones)
@@ -35,11 +38,22 @@ from _tables import add_json_argument, finish, progress, table  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 
+# Evaluations per 0.05 s record interval through an adaptive pair in reverse mode: case 4
+# takes about 18 at reproduce's tolerances, so 64 leaves room (a run past it is flagged).
+GRADIENT_BUDGET = 64
 
-def setup(arm, horizon, dynamics="recursive"):
+
+def setup(arm, horizon, dynamics="recursive", integrator="rk4"):
+    adaptive = {} if integrator == "rk4" else dict(
+        **{**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator},
+        differentiable=True,
+    )  # fmt: skip
+    if adaptive:
+        adaptive["max_evaluations"] = GRADIENT_BUDGET
     config = ja.SimConfig(
-        horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics
-    )
+        horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics,
+        **adaptive,
+    )  # fmt: skip
     return config, ja.make_reference(arm, config)
 
 
@@ -53,12 +67,14 @@ def case4_loss(arm, batch, reference, config, names, weights, scale):
     return loss, ja.tuning.gains_to_raw(gains, names, gain_scale)
 
 
-def timing_rows(arm, horizon, batches, plants, names, weights, scale):
-    """(rows, compiled gradients by (plant, batch))."""
+def timing_rows(arm, horizon, batches, plants, names, weights, scale, integrators=("rk4",)):
+    """(rows, compiled gradients by (plant, batch)) under RK4."""
     rows, compiled = [], {}
-    for dynamics in plants:
+    runs = [("rk4", p) for p in plants]
+    runs += [(i, "recursive") for i in integrators if i != "rk4"]
+    for integrator, dynamics in runs:
         for b in batches:
-            config, reference = setup(arm, horizon, dynamics)
+            config, reference = setup(arm, horizon, dynamics, integrator)
             loss, raw = case4_loss(arm, b, reference, config, names, weights, scale)
             forward = jax.jit(loss).lower(raw).compile()
             tic = time.perf_counter()
@@ -66,18 +82,21 @@ def timing_rows(arm, horizon, batches, plants, names, weights, scale):
             trace_s = time.perf_counter() - tic
             grad = traced.lower().compile()
             compile_s = time.perf_counter() - tic - trace_s
-            compiled[dynamics, b] = grad, raw
+            if integrator == "rk4":
+                compiled[dynamics, b] = grad, raw
             f_s, g_s = best_of(forward, raw), best_of(grad, raw, repeat=3)
             rows.append(dict(
-                plant=dynamics, batch=b, forward_s=f_s, gradient_s=g_s, ratio=g_s / f_s,
+                integrator=integrator, plant=dynamics, batch=b, forward_s=f_s, gradient_s=g_s,
+                ratio=g_s / f_s,
                 memory_mib=compiled_mib(grad), trace_s=trace_s, compile_s=compile_s,
             ))  # fmt: skip
-            progress(f"{dynamics}, batch {b}: gradient / forward {g_s / f_s:.1f}")
+            progress(f"{integrator}, {dynamics}, batch {b}: gradient / forward {g_s / f_s:.1f}")
     return rows, compiled
 
 
 def measure(horizon=10.0, batches=(1, 16, 64), norm_horizons=(5, 10, 20, 40),
-            plants=("recursive", "autodiff"), floor_batches=(1, 16, 64)) -> dict:  # fmt: skip
+            plants=("recursive", "autodiff"), floor_batches=(1, 16, 64),
+            integrators=("rk4",)) -> dict:  # fmt: skip
     arm = ja.paper_arm()
     weights = ja.tuning.LossWeights()
     scale = ja.tuning.LossScale(jnp.asarray(0.01), jnp.asarray(5e4), jnp.asarray(1e5))
@@ -85,17 +104,21 @@ def measure(horizon=10.0, batches=(1, 16, 64), norm_horizons=(5, 10, 20, 40),
     batches, floor_batches = [int(b) for b in batches], [int(b) for b in floor_batches]
     norm_horizons = [float(h) for h in norm_horizons]
     steps = round(horizon / 0.01)
-    rows, compiled = timing_rows(arm, horizon, batches, list(plants), names, weights, scale)
+    rows, compiled = timing_rows(arm, horizon, batches, list(plants), names, weights, scale,
+                                 list(integrators))  # fmt: skip
     tables = [table(
         "gradient", "Gradient against forward",
         f"The case-4 tuning loss over {horizon:g} s ({len(names)} gains, checkpointed outer "
         "scan): the forward pass and its gradient (best of 5 and 3 calls), XLA's memory "
-        "account of the compiled gradient, and the gradient's trace and compile times.",
-        [("plant", "plant", ""), ("batch", "batch", "d"), ("forward_s", "forward (s)", ".3f"),
+        "account of the compiled gradient, and the gradient's trace and compile times; "
+        f"RK4 at 0.01 s, or an adaptive pair at reproduce's tolerances with {GRADIENT_BUDGET} "
+        "evaluations per record interval in both passes.",
+        [("integrator", "integrator", ""), ("plant", "plant", ""), ("batch", "batch", "d"),
+         ("forward_s", "forward (s)", ".3f"),
          ("gradient_s", "gradient (s)", ".3f"), ("ratio", "gradient / forward", ".1f"),
          ("memory_mib", "gradient memory (MiB)", ".1f"), ("trace_s", "trace (s)", ".1f"),
          ("compile_s", "compile (s)", ".1f")],
-        rows, key=("plant", "batch"),
+        rows, key=("integrator", "plant", "batch"),
     )]  # fmt: skip
     norm_rows = []
     for h in norm_horizons:
@@ -130,6 +153,7 @@ def measure(horizon=10.0, batches=(1, 16, 64), norm_horizons=(5, 10, 20, 40),
         benchmark="gradient",
         settings=dict(horizon=horizon, batches=batches, norm_horizons=norm_horizons,
                       plants=list(plants), floor_batches=floor_batches, gains=len(names),
+                      integrators=list(integrators),
                       dtype="float64"),
         machine=machine(),
         summary=f"float64, horizon {horizon:g} s, step 0.01 s, case 4 variants, "
@@ -150,10 +174,16 @@ def main() -> None:
     parser.add_argument("--norm-horizons", default="5,10,20,40", help="'' for none")
     parser.add_argument("--dynamics", default="recursive,autodiff")
     parser.add_argument("--floor-batches", default="1,16,64", help="'' for none")
+    parser.add_argument(
+        "--integrators",
+        default="rk4",
+        help="rk4 and/or adaptive pairs (recursive plant) for the timing rows",
+    )
     add_json_argument(parser)
     args = parser.parse_args()
     result = measure(args.horizon, _list(args.batches), _list(args.norm_horizons),
-                     _list(args.dynamics), _list(args.floor_batches))  # fmt: skip
+                     _list(args.dynamics), _list(args.floor_batches),
+                     _list(args.integrators))  # fmt: skip
     finish(result, args)
 
 

@@ -78,8 +78,9 @@ BENCHMARKS = {
 PRESETS = {
     "full": {
         "dynamics": ["--batches", "1,256,1024"],
-        "closed_loop": ["--horizon", "2", "--full"],
-        "gradient": ["--horizon", "5", "--batches", "1,16,64", "--dynamics", "recursive"],
+        "closed_loop": ["--horizon", "2", "--full", "--integrators", "rk4,bosh3"],
+        "gradient": ["--horizon", "5", "--batches", "1,16,64", "--dynamics", "recursive",
+                     "--integrators", "rk4,bosh3"],
         "sweep": ["--batches", "1,256,1024", "--dtypes", "float64", "--single", "4",
                   "--pinocchio", "1"],
         "processes": ["--variants", "32", "--chunk", "64", "--horizon", "20"],
@@ -88,9 +89,10 @@ PRESETS = {
     "quick": {
         "dynamics": ["--batches", "1,16", "--functions", "forward_dynamics"],
         "closed_loop": ["--horizon", "0.2", "--batches", "1,16", "--dynamics", "recursive",
-                        "--full", "--long-horizon", "2"],
+                        "--full", "--long-horizon", "2", "--integrators", "rk4,bosh3"],
         "gradient": ["--horizon", "0.2", "--batches", "1,16", "--dynamics", "recursive",
-                     "--norm-horizons", "0.2", "--floor-batches", "1"],
+                     "--norm-horizons", "0.2", "--floor-batches", "1",
+                     "--integrators", "rk4,bosh3"],
         "sweep": ["--batches", "1,16", "--horizon", "0.2", "--dtypes", "float64",
                   "--single", "1", "--pinocchio", "1"],
         "processes": ["--variants", "2", "--chunk", "8", "--horizon", "0.2"],
@@ -251,6 +253,14 @@ def render_docs(results: dict, json_name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _rk4_first(integrator: str) -> tuple:
+    return (integrator != "rk4", integrator)
+
+
+def _integrator_words(integrator: str) -> str:
+    return "RK4 at 0.01 s" if integrator == "rk4" else f"{integrator}, reproduce's tolerances"
+
+
 def headline_rows(results: dict) -> list[tuple[str, str]]:
     """(what, figure) pairs for the README; a pair whose rows were not measured is left out."""
     bench = results["benchmarks"]
@@ -265,21 +275,22 @@ def headline_rows(results: dict) -> list[tuple[str, str]]:
             f"{r['us_recursive']:.1f} µs per state (autodiff oracle: {r['us_autodiff']:.1f})",
         ))  # fmt: skip
 
-    loop = find_rows(find_table(bench.get("closed_loop", {}), "closed_loop"), plant="recursive")
-    if loop:
-        batches = sorted({r["batch"] for r in loop})
+    table = find_table(bench.get("closed_loop", {}), "closed_loop")
+    loop = find_rows(table, plant="recursive")
+    for integrator in sorted({r.get("integrator", "rk4") for r in loop}, key=_rk4_first):
+        rows_of = [r for r in loop if r.get("integrator", "rk4") == integrator]
+        batches = sorted({r["batch"] for r in rows_of})
         for b in sorted({batches[0], 1024 if 1024 in batches else batches[-1]}):
-            (r,) = [r for r in loop if r["batch"] == b]
+            (r,) = [r for r in rows_of if r["batch"] == b]
             what = "case 4" if b == 1 else "cases 1-5 interleaved"
-            rows.append((f"closed loop, {what}, batch {b}",
+            rows.append((f"closed loop ({_integrator_words(integrator)}), {what}, batch {b}",
                          f"{r['variant_steps_per_s']:,.0f} variant-steps/s"))  # fmt: skip
 
     long = find_table(bench.get("closed_loop", {}), "long_run")
-    if long and long["rows"]:
-        r = long["rows"][0]
+    for r in sorted(long["rows"] if long else [], key=lambda r: _rk4_first(r["integrator"])):
         rows.append((
-            f"case 4 over {r['horizon_s']:g} s ({r['rk4_steps']:,} RK4 steps), one call, "
-            "compile included",
+            f"case 4 over {r['horizon_s']:g} s ({_integrator_words(r['integrator'])}, "
+            f"{r['evaluations']:,.0f} evaluations), one call, compile included",
             f"{r['wall_s']:.1f} s",
         ))  # fmt: skip
 
@@ -299,7 +310,11 @@ def headline_rows(results: dict) -> list[tuple[str, str]]:
             ))  # fmt: skip
 
     gradient = bench.get("gradient", {})
-    grad = find_rows(find_table(gradient, "gradient"), plant="recursive")
+    grad = [
+        r
+        for r in find_rows(find_table(gradient, "gradient"), plant="recursive")
+        if r.get("integrator", "rk4") == "rk4"
+    ]
     picked = [r for b in (1, 16) for r in grad if r["batch"] == b]
     if picked:
         horizon = gradient.get("settings", {}).get("horizon")

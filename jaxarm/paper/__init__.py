@@ -1,6 +1,7 @@
 """The paper's study: its five cases, Table 3 and the figures (`jaxarm reproduce`)."""
 
 from ._reproduce import LITERAL as LITERAL
+from ._reproduce import REPRODUCE_INTEGRATION as REPRODUCE_INTEGRATION
 from ._reproduce import RUN_NAMES as RUN_NAMES
 from ._reproduce import CaseRuns as CaseRuns
 from ._reproduce import findings as findings
@@ -12,6 +13,7 @@ from ._reproduce import write_tables as write_tables
 __all__ = [
     "CaseRuns",
     "LITERAL",
+    "REPRODUCE_INTEGRATION",
     "RUN_NAMES",
     "findings",
     "reproduce",
