@@ -76,6 +76,10 @@ def _reproduce(args) -> int:
     print(
         f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)"
     )
+    if result["limited"]:
+        runs = ", ".join(str(c) for c in result["limited"])
+        print(f"jaxarm reproduce: warning: case(s) {runs} at the integration limit (see "
+              "table3.md): figures not integrated faithfully", file=sys.stderr)  # fmt: skip
     if result["diverged"]:
         runs = ", ".join(str(c) for c in result["diverged"])
         print(f"jaxarm reproduce: warning: case(s) {runs} diverged (see table3.md); exit code "

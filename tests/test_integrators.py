@@ -85,6 +85,28 @@ def test_the_onset_is_stepped_onto_on_and_off_the_record_grid(arm):
     assert errors[1] < 2e-6 and errors[0] / errors[1] > 8, errors
 
 
+def test_a_fixed_step_beyond_its_stability_is_flagged_not_diverged(arm):
+    """Case 1's sat layer on the light wrist is a stiffness RK4 at 0.01 s cannot follow:
+    the run chatters (bounded, never diverged) and is flagged at the integration limit;
+    at 0.0025 s it is within reach. Cases 4 and 2 cross the bound only in the few steps
+    after a disturbance switched on mid-run, and are not flagged. `stability_streak=0`
+    switches the check off and changes no figure."""
+    cases = ja.stack(
+        [ja.paper_case(1), switched_on_at(ja.paper_case(4), 0.5),
+         switched_on_at(ja.paper_case(2), 0.5)]
+    )  # fmt: skip
+    base = dict(horizon=1.0, record=False)
+    coarse = run(arm, cases, ja.SimConfig(**base))
+    assert coarse.integration_limit.tolist() == [True, False, False]
+    assert not coarse.diverged.any()
+    fine = run(arm, cases, ja.SimConfig(**base, step=0.0025))
+    assert not fine.integration_limit.any() and not fine.diverged.any()
+    off = run(arm, cases, ja.SimConfig(**base, stability_streak=0))
+    assert not off.integration_limit.any()
+    smooth = lambda m: jax.tree.map(lambda a: a[1:], m)  # case 1 amplifies rounding
+    assert_metrics_close(smooth(off), smooth(coarse), rtol=1e-12)
+
+
 def test_a_destabilising_gain_diverges_under_every_integrator(arm):
     """K_r = -30: positive feedback on s, a genuinely unstable loop. The adaptive pairs
     follow its blow-up until their steps collapse; the joint speeds by then are far past
@@ -162,7 +184,8 @@ def test_an_adaptive_batch_is_its_runs_one_at_a_time(arm):
 
 
 @pytest.mark.parametrize("bad", [dict(integrator="euler"), dict(max_evaluations=0),
-                                 dict(rtol=0.0), dict(atol=-1.0)])  # fmt: skip
+                                 dict(rtol=0.0), dict(atol=-1.0), dict(stability_streak=-1),
+                                 dict(stability_streak=2.5)])  # fmt: skip
 def test_bad_integrator_settings_are_refused_by_name(bad):
     (name,) = bad
     with pytest.raises(ValueError, match=f"SimConfig.{name}"):

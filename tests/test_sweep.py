@@ -134,12 +134,16 @@ def test_sweep_equals_each_variant_alone(baseline):
     assert result.complete and result.computed == 8
     table = ja.io.read_variants_csv(str(out / "variants.csv"))
     assert len(table["variant"]) == 8 and not table["diverged"].any()
-    sim = config.sim
     nominal = ja.paper_arm()
-    reference = ja.make_reference(nominal, sim)
+    # case 1 chatters at 0.01 s: flagged, and its figures are those of a quarter step
+    np.testing.assert_array_equal(table["integration_limit"], table["controller"] == 1)
+    sims = {False: config.sim, True: config.sim.confirming()}
+    references = {k: ja.make_reference(nominal, sim) for k, sim in sims.items()}
     alone = jax.jit(ja.simulate, static_argnums=3, compiler_options=FAST)
     for i in range(8):
         row = {k: v[i] for k, v in table.items()}
+        flagged = bool(row["integration_limit"])
+        sim, reference = sims[flagged], references[flagged]
         case = ja.paper_case(int(row["controller"]), k_r=row["k_r"])
         d, n, g = case.disturbance, case.nominal, case.gains
         case = case._replace(
@@ -161,6 +165,9 @@ def test_sweep_equals_each_variant_alone(baseline):
             initial_offset=jnp.asarray([row["initial_offset_x"], 0.0, row["initial_offset_z"]]),
         )
         metrics = alone(nominal, case, reference, sim).metrics
+        if flagged:  # its evaluations: the first run's (4 a step) and the quarter step's
+            first = 4 * round(config.sim.horizon / config.sim.step)
+            metrics = metrics._replace(evaluations=metrics.evaluations + first)
         for column, field, _ in ja.METRIC_COLUMNS:
             np.testing.assert_allclose(
                 row[column], float(getattr(metrics, field)), rtol=1e-9, atol=1e-12, err_msg=column
@@ -269,7 +276,9 @@ def test_diverged_variants_are_counted_not_averaged(baseline, tmp_path):
     text = (tmp_path / "summary.md").read_text()
     limit = "0 at the integration limit"
     assert f"case 4: proposed AWNN-NTSMC (2 variants, 1 diverged, {limit})" in text
-    assert f"case 1: NTSMC (13), exact model (2 variants, 0 diverged, {limit})" in text
+    # case 1 chatters at 0.01 s: both runs at the integration limit, neither diverged
+    case1 = "case 1: NTSMC (13), exact model (2 variants, 0 diverged, 2 at the integration limit)"
+    assert case1 in text
     summary_csv = (tmp_path / "summary.csv").read_text().splitlines()
     assert summary_csv[0].startswith(
         "controller,name,metric,unit,variants,diverged,integration_limit,median"
@@ -279,7 +288,7 @@ def test_diverged_variants_are_counted_not_averaged(baseline, tmp_path):
 CONFIRMING = """
 [sweep]
 name = "confirm"
-controllers = [4]
+controllers = [1, 4]
 chunk = 4
 
 [sim]
@@ -288,17 +297,31 @@ path_duration = 1000.0
 
 [params]
 link_diameter = { dist = "grid", values = [0.19, 0.2] }
-k_r = { dist = "grid", values = [30.0, 1.0e5] }
+k_r = { dist = "grid", values = [30.0, 1.0e5], controllers = [4] }
 """
 
 
 def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path):
-    """The 0.19 m plant diverges at 0.01 s, not at 0.0025 s: it is counted at the
-    integration limit, with the quarter step's metrics; K_r = 1e5 diverges at both
-    and stays diverged; the rest are not re-run."""
+    """Case 4: the 0.19 m plant diverges at 0.01 s, not at 0.0025 s: it is counted at
+    the integration limit, with the quarter step's metrics; K_r = 1e5 diverges at both
+    and stays diverged; the rest are not re-run. Case 1 chatters at 0.01 s (its sat
+    layer on the light wrist is past RK4's stability): never diverged, every run is
+    re-run and counted at the integration limit, with the quarter step's metrics."""
     result = ja.sweep.run_sweep(parse(CONFIRMING), str(tmp_path), plots=False,
                                 progress=False, compiler_options=FAST)  # fmt: skip
-    t = result.table
+    everything = result.table
+    case1 = everything["controller"] == 1
+    chattering = {name: column[case1] for name, column in everything.items()}
+    assert not chattering["diverged"].any() and chattering["integration_limit"].all()
+    np.testing.assert_array_equal(chattering["evaluations"], 400 + 1600)
+    nominal = int(np.flatnonzero(chattering["link_diameter"] > 0.195)[0])
+    sim = ja.SimConfig(horizon=1.0, step=0.0025, record=False)
+    quarter = ja.simulate_batch(ja.paper_arm(), ja.stack([ja.paper_case(1)]),
+                                ja.make_reference(ja.paper_arm(), sim), sim).metrics  # fmt: skip
+    assert float(chattering["E_t"][nominal]) == pytest.approx(float(quarter.e_t[0]), rel=1e-9)
+    summary = (tmp_path / "summary.md").read_text()
+    assert "(4 variants, 0 diverged, 4 at the integration limit)" in summary
+    t = {name: column[~case1] for name, column in everything.items()}
     thin, stiff = t["link_diameter"] < 0.195, t["k_r"] > 1e3
     np.testing.assert_array_equal(t["diverged"], stiff)
     np.testing.assert_array_equal(t["integration_limit"], thin & ~stiff)
@@ -307,7 +330,6 @@ def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path):
     # re-runs cost four times the steps on top of the first run's
     np.testing.assert_array_equal(t["evaluations"][~thin & ~stiff], 400)
     np.testing.assert_array_equal(t["evaluations"][cleared], 400 + 1600)
-    summary = (tmp_path / "summary.md").read_text()
     assert "(4 variants, 2 diverged, 1 at the integration limit)" in summary
     # the cleared run's metrics are those of a quarter step run on its own
     row = int(np.flatnonzero(cleared)[0])

@@ -155,7 +155,10 @@ def _limit(sim) -> str:
     if sim.adaptive:
         return "the step budget ran out"
     finer = sim.confirming().step
-    return f"diverged at {sim.step:g} s but not at {finer:g} s (metrics of the latter)"
+    beyond = (f" or ran beyond the step's stability for {sim.stability_streak} steps"
+              if sim.watches_stability else "")  # fmt: skip
+    return (f"diverged{beyond} at {sim.step:g} s but did not diverge at {finer:g} s "
+            "(metrics of the latter)")  # fmt: skip
 
 
 def integration_text(sim) -> str:

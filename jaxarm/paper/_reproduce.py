@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import time
+import types
 from typing import NamedTuple
 
 import jax
@@ -45,7 +46,9 @@ LITERAL = "2-literal"  # the run of case 2 with Eq. (36) as printed
 # 1e-5 take the same evaluations), and every Table 3 figure agrees with RK4 at 0.0025 s to
 # about 2e-5 (`benchmarks/integrators.py`); the budget covers the initial transient of
 # case 2 as printed, which needs more than 1024 evaluations in one record interval.
-REPRODUCE_INTEGRATION = dict(integrator="bosh3", rtol=1e-4, atol=1e-6, max_evaluations=4096)
+REPRODUCE_INTEGRATION = types.MappingProxyType(
+    dict(integrator="bosh3", rtol=1e-4, atol=1e-6, max_evaluations=4096)
+)  # read-only: SimConfig keywords, `SimConfig(**REPRODUCE_INTEGRATION)`
 RUN_NAMES = {**CASE_NAMES, LITERAL: "global PID-SMC + AWNN, Eq. (36) as printed"}
 DEFAULT_SEEDS = 5
 # What `reproduce` writes, by exact name: cleared before a run, so a folder never mixes two
@@ -171,8 +174,10 @@ def table_rows(runs: CaseRuns, config: SimConfig) -> list[dict]:
     for label, m in runs.metrics.items():
         spread = runs.seed_metrics[label]
         ok = ~np.asarray(spread.diverged, bool)
+        limited = np.asarray(spread.integration_limit, bool) & ok
         row = dict(case=label, diverged=bool(m.diverged), seeds=len(runs.seeds),
-                   seeds_diverged=int((~ok).sum()), tuned=runs.tuned[label],
+                   seeds_diverged=int((~ok).sum()), seeds_limited=int(limited.sum()),
+                   tuned=runs.tuned[label],
                    diverged_at=divergence_time(runs.records[label], config.divergence_bound)
                    if bool(m.diverged) else None)  # fmt: skip
         for column, field in zip(COLUMNS, FIELDS, strict=True):
@@ -204,6 +209,8 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
         flag = f" (diverged at {r['diverged_at']:g} s)" if r["diverged"] else ""
         if r["seeds_diverged"] and not r["diverged"]:
             flag = f" ({r['seeds_diverged']} of {r['seeds']} seeds diverged)"
+        if r.get("seeds_limited"):  # not integrated faithfully: the integrator's figures
+            flag += f" ({r['seeds_limited']} of {r['seeds']} seeds at the integration limit)"
         cells = [_label(r["case"]) + (" *" if r["tuned"] else "") + flag]
         for i, c in enumerate(COLUMNS):
             ours = f"{r[c]:.4g}"
@@ -342,7 +349,9 @@ def reproduce(
 
     Returns:
         dict with rows, findings, the written paths, the seconds of simulation, and
-        `diverged`: the labels of the runs that diverged on any seed.
+        `diverged`: the labels of the runs that diverged on any seed;
+        `limited`: the labels of the runs at the integration limit on a seed that did
+        not diverge (the step budget ran out, or a fixed step ran beyond its stability).
     """
     from ..io._store import check_output_folder, folder_lock
 
@@ -374,5 +383,6 @@ def _reproduce_into(cases, out_dir, config, tuned, gains_path, seeds, literal, f
     atomic_write(npz, lambda f: np.savez_compressed(f, **arrays))
     paths = case_figures(runs.records, RUN_NAMES, out_dir) if figures else []
     diverged = [r["case"] for r in rows if r["seeds_diverged"]]  # on any seed
+    limited = [r["case"] for r in rows if r["seeds_limited"]]
     return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths],
-                seconds=elapsed, diverged=diverged)  # fmt: skip
+                seconds=elapsed, diverged=diverged, limited=limited)  # fmt: skip

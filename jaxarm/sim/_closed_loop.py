@@ -34,7 +34,7 @@ from ._adaptive import (
     integrate_interval,
     start_solver,
 )
-from ._config import SimConfig
+from ._config import RK4_REAL_STABILITY, SimConfig
 from ._integrate import rk4_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
@@ -312,6 +312,22 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
         effort = (jnp.where(step > 0, 4 * sub, 0), jnp.array(False))
         return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
+    def advance_watched(state, row, streak):
+        """`advance`, counting the consecutive steps whose stiffness estimate is past
+        RK4's stability bound (`SimConfig.stability_streak`); the carry is the count."""
+        u, step = row
+
+        def one(carry, u_j):
+            x, streak, longest = carry
+            x, signals, z = rk4_step(rhs, x, step, u_j, has_aux=True, probe=_accelerations)
+            streak = jnp.where(z > RK4_REAL_STABILITY, streak + 1, 0 * streak)
+            return (x, streak, jnp.maximum(longest, streak)), signals
+
+        (next_state, streak, longest), signals = jax.lax.scan(one, (state, streak, streak), u)
+        beyond = longest >= config.stability_streak
+        effort = (jnp.where(step > 0, 4 * sub, 0), beyond)
+        return next_state, jax.tree.map(lambda a: a[0], signals), streak, effort
+
     def advance_sampled(state, row, solver):
         """Per control period: the controller at its first step's start, then its RK4
         steps of the plant under the held outputs."""
@@ -329,8 +345,16 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
         effort = (jnp.where(step > 0, 4 * sub + periods, 0), jnp.array(False))
         return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
-    sampled = config.control_period is not None
-    return (advance_sampled if sampled else advance), (stages, steps), ()
+    if config.control_period is not None:
+        return advance_sampled, (stages, steps), ()
+    if config.watches_stability:
+        return advance_watched, (stages, steps), jax.lax.stop_gradient(0 * state0.q[0])
+    return advance, (stages, steps), ()
+
+
+def _accelerations(derivative: LoopState) -> jax.Array:
+    """The joint accelerations of a loop derivative: where the stiff feedback shows."""
+    return derivative.qd
 
 
 _TABLEAUS = {Integrator.BOSH3: BOGACKI_SHAMPINE, Integrator.DOPRI5: DORMAND_PRINCE}

@@ -10,6 +10,8 @@ from ..base._smooth import Smoothing
 
 PAPER_DURATION = 1000.0  # s to traverse the path ABCDEFGHI (Section 4)
 CONFIRMATION_DIVISOR = 4  # a fixed step's divergence is confirmed at step / 4
+# |R(z)| = 1 of classical RK4 on the negative real axis: a mode with |hλ| past it grows
+RK4_REAL_STABILITY = 2.785
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +65,15 @@ class SimConfig:
             states advance by forward Euler) while the plant integrates finely to the
             next sample. T must divide `record_interval`, and the RK4 `step` must
             divide T; the adaptive integrators step onto every sample.
+        stability_streak: RK4 with a continuous controller only. Every step estimates
+            the stiffness it meets from its own first two stages (for ẋ = λx,
+            k2 - k1 = (hλ/2) k1, on the joint accelerations); a run whose estimate
+            |hλ| stays past RK4's real stability bound (2.785) for this many
+            consecutive steps is beyond the step's reach (numerical chattering: bounded
+            by the sat, never diverged, its metrics the integrator's) and is flagged
+            `Metrics.integration_limit`. On the paper's cases a smooth run crosses the
+            bound in at most 3 consecutive steps (its first ones, the onset); a
+            chattering one for thousands. 0 switches the check off.
     """
 
     horizon: float = 1000.0
@@ -83,6 +94,7 @@ class SimConfig:
     max_evaluations: int = 256
     differentiable: bool = False
     control_period: float | None = None
+    stability_streak: int = 8
 
     def __post_init__(self):
         object.__setattr__(self, "dynamics", parse(Dynamics, self.dynamics, "SimConfig.dynamics"))
@@ -93,6 +105,11 @@ class SimConfig:
         if isinstance(budget, bool) or not (isinstance(budget, int) and budget >= 1):
             raise ValueError(
                 f"SimConfig.max_evaluations must be a positive integer, got {budget!r}"
+            )
+        streak = self.stability_streak
+        if isinstance(streak, bool) or not (isinstance(streak, int) and streak >= 0):
+            raise ValueError(
+                f"SimConfig.stability_streak must be a non-negative integer, got {streak!r}"
             )
         names = ("horizon", "step", "record_interval", "divergence_bound", "speed_bound",
                  "settle_tolerance", "rtol", "atol")  # fmt: skip
@@ -151,11 +168,17 @@ class SimConfig:
     def adaptive(self) -> bool:
         return self.integrator is not Integrator.RK4
 
+    @property
+    def watches_stability(self) -> bool:
+        """Whether the fixed step checks the stiffness it meets (`stability_streak`)."""
+        return not self.adaptive and self.control_period is None and self.stability_streak > 0
+
     def confirming(self) -> SimConfig | None:
-        """The config under which the studies re-run a run this one flags diverged: RK4
-        at a quarter of the step (None for the adaptive integrators, whose step follows
-        accuracy and whose exhausted budget is flagged already). A run that diverges
-        again is the system's; one that does not was the integrator's."""
+        """The config under which the studies re-run a run this one flags diverged or
+        beyond the step's stability: RK4 at a quarter of the step (None for the adaptive
+        integrators, whose step follows accuracy and whose exhausted budget is flagged
+        already). A run that diverges again is the system's; one that does not was the
+        integrator's."""
         if self.adaptive:
             return None
         return dataclasses.replace(self, step=self.step / CONFIRMATION_DIVISOR)

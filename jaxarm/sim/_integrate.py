@@ -14,7 +14,7 @@ _RK4_A = (0.0, 0.5, 0.5, 1.0)
 _RK4_B = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
 
 
-def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False):
+def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False, probe: Callable | None = None):
     """One classical Runge-Kutta step of ẋ = f(u, x) for any pytree state x.
 
     The four stages run as a `lax.scan`, so f is traced and compiled once, not four
@@ -29,9 +29,13 @@ def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False):
         has_aux: f also returns a pytree `aux`; the step then returns it too, from
             the first stage, i.e. at (u0, x) (the closed loop's record of the
             instant, without a fifth evaluation of f).
+        probe: ẋ -> a vector of it (the closed loop: the joint accelerations); the
+            step then also returns the stiffness it met, z = 2‖p(k2) - p(k1)‖ / ‖p(k1)‖,
+            which for ẋ = λx is |hλ| (k2 - k1 = (hλ/2) k1); a constant to autodiff.
 
     Returns:
-        x after one step; with `has_aux`, (x after one step, aux at (u0, x)).
+        x after one step; with `has_aux`, (x after one step, aux at (u0, x)); with
+        `probe`, z appended to either.
     """
     u0, u_half, u1 = inputs
     stage_inputs = jax.tree.map(lambda a, b, c: jnp.stack([a, b, b, c]), u0, u_half, u1)
@@ -43,11 +47,20 @@ def rk4_step(f: Callable, x, h, inputs, has_aux: bool = False):
         k_prev, total = carry
         u, a_i, b_i = per_stage
         k, aux = f_aux(u, jax.tree.map(lambda x0, k_: x0 + (a_i * h) * k_, x, k_prev))
-        return (k, jax.tree.map(lambda t, k_: t + b_i * k_, total, k)), aux
+        probed = None if probe is None else jax.lax.stop_gradient(probe(k))
+        return (k, jax.tree.map(lambda t, k_: t + b_i * k_, total, k)), (aux, probed)
 
     zeros = jax.tree.map(zeros_like_carry, x)
-    (_, total), auxes = jax.lax.scan(stage, (zeros, zeros), (stage_inputs, a, b))
+    (_, total), (auxes, probes) = jax.lax.scan(stage, (zeros, zeros), (stage_inputs, a, b))
     x_next = jax.tree.map(lambda x0, t: x0 + h * t, x, total)
-    if not has_aux:
-        return x_next
-    return x_next, jax.tree.map(lambda a_: a_[0], auxes)
+    out = (x_next, jax.tree.map(lambda a_: a_[0], auxes)) if has_aux else (x_next,)
+    if probe is not None:
+        out += (_stiffness(probes[0], probes[1]),)
+    return out if len(out) > 1 else out[0]
+
+
+def _stiffness(first, second):
+    """2‖second - first‖ / ‖first‖ (0 where first is 0: nothing moves)."""
+    size = jnp.sqrt(jnp.sum(first * first))
+    change = jnp.sqrt(jnp.sum((second - first) ** 2))
+    return 2 * change / jnp.where(size > 0, size, 1.0)

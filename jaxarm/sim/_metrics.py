@@ -56,10 +56,12 @@ class Metrics(NamedTuple):
             `SimConfig.divergence_bound`.
         evaluations: evaluations of the loop dynamics (RK4: 4 a step; the adaptive
             pairs: 3 or 6 a step, rejected steps included), the run's cost.
-        integration_limit: bool, an adaptive integrator ran out of its step budget
-            (`SimConfig.max_substeps`) in some record interval: the run was not
-            integrated to the accuracy asked, and its other figures are not to be
-            trusted (the system's divergence and the integrator's are told apart).
+        integration_limit: bool, the run was not integrated faithfully: an adaptive
+            integrator ran out of its step budget (`SimConfig.max_evaluations`) in some
+            record interval, or the fixed RK4 step met a stiffness past its stability
+            bound for `SimConfig.stability_streak` consecutive steps (numerical
+            chattering). Its other figures are not to be trusted; the studies re-run
+            a fixed step's flagged runs at a quarter of the step.
     """
 
     e_x: jax.Array

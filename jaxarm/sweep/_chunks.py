@@ -132,14 +132,16 @@ def run_chunk(variants: Variants, rows, reference: Reference, **options) -> Metr
 
 
 class DivergenceCheck:
-    """Re-runs every run a fixed step flagged diverged at a quarter of that step.
+    """Re-runs every run a fixed step flagged, diverged or beyond the step's stability
+    (`SimConfig.stability_streak`), at a quarter of that step.
 
-    A run that diverges again is the system's divergence; one that does not was the
-    integrator's: it is flagged `integration_limit` instead, with the quarter step's
-    metrics (and both runs' evaluations). The adaptive integrators are not checked:
-    their step follows accuracy, and a step budget that runs out is flagged already.
-    The re-runs go in batches padded to a power of two (a few compiles, none while
-    nothing diverges), and the quarter step's reference is made on first use.
+    A run that diverges there is the system's divergence (`diverged`); one that does
+    not was the integrator's: it is flagged `integration_limit` instead, with the
+    quarter step's metrics (and both runs' evaluations). The adaptive integrators are
+    not checked: their step follows accuracy, and a step budget that runs out is
+    flagged already. The re-runs go in batches padded to a power of two (a few
+    compiles, none while nothing is flagged), and the quarter step's reference is made
+    on first use.
     """
 
     def __init__(self, variants: Variants, **options):
@@ -152,7 +154,8 @@ class DivergenceCheck:
 
     def __call__(self, rows, metrics: Metrics) -> Metrics:
         """The chunk's `metrics` (NumPy) with its flagged runs confirmed or cleared."""
-        flagged = np.flatnonzero(np.asarray(metrics.diverged)) if self.active else []
+        marked = np.asarray(metrics.diverged, bool) | np.asarray(metrics.integration_limit, bool)
+        flagged = np.flatnonzero(marked) if self.active else []
         if len(flagged) == 0:
             return metrics
         if self._reference is None:
@@ -160,16 +163,18 @@ class DivergenceCheck:
         size = 1 << (len(flagged) - 1).bit_length()
         again = run_chunk(self.variants, np.asarray(rows)[flagged], self._reference,
                           size=size, **self.options)  # fmt: skip
-        cleared = ~np.asarray(again.diverged, bool)
+        diverged_again = np.asarray(again.diverged, bool)
         out = {}
         for field in Metrics._fields:
             value = np.array(getattr(metrics, field))
             redone = np.asarray(getattr(again, field))
             if field == "evaluations":
                 value[flagged] = value[flagged] + redone
+            elif field == "diverged":
+                value[flagged] = diverged_again
             elif field == "integration_limit":
-                value[flagged] = value[flagged] | redone | cleared
-            else:
-                value[flagged] = np.where(cleared, redone, value[flagged])
+                value[flagged] = ~diverged_again
+            else:  # the finer run's figures, diverged or not: the better answer
+                value[flagged] = redone
             out[field] = value
         return Metrics(**out)

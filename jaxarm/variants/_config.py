@@ -50,6 +50,7 @@ SIM_KEYS = (
     "atol",
     "max_evaluations",
     "control_period",
+    "stability_streak",
 )
 SIM_TEXT_KEYS = ("time_law", "integrator")
 SIM_DEFAULTS = dict(

@@ -95,10 +95,11 @@ def worst_case_report(searches: list[Search], metric: str, config_name: str) -> 
         "with the same compute (one gradient counted as its cost in forward rollouts, measured "
         'or as given: the column "gradient / forward"). Every value below is re-evaluated '
         "with the laws and metrics as printed; "
-        "a run that diverged counts as the worst. A fixed step's divergence is re-run at a "
-        'quarter of the step: "diverged" counts the runs that diverge there too (the '
-        "system's), \"integration limit\" those that do not (the integrator's: they take "
-        "the quarter step's value).",
+        "a run that diverged counts as the worst. A fixed step's divergence, and a run "
+        "beyond the step's stability (numerical chattering), is re-run at a quarter of the "
+        'step: "diverged" counts the runs that diverge there (the system\'s), '
+        '"integration limit" those that do not (the integrator\'s: they take the quarter '
+        "step's value).",
         "",
     ]
     lines += markdown_table(

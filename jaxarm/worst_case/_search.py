@@ -111,19 +111,23 @@ class SearchProblem(NamedTuple):
 
     def printed_check(self, values) -> tuple[np.ndarray, np.ndarray]:
         """((K,) the metric as printed, inf where the run diverged (the worst case there
-        is); (K,) bool, the integrator's divergence). A fixed step's divergence is re-run
-        at a quarter of the step: one that does not diverge again was the integrator's,
-        and takes the quarter step's metric."""
+        is); (K,) bool, runs at the integration limit). A fixed step's divergence, and a
+        run beyond its stability (`SimConfig.stability_streak`), is re-run at a quarter
+        of the step: one that diverges there is the system's divergence; one that does
+        not was the integrator's, is at the limit, and takes the quarter step's metric.
+        An adaptive pair's exhausted budget is at the limit as it stands."""
         values = jnp.asarray(values)
         m = self.printed(values, *self.args)
         diverged = np.asarray(m.diverged, bool)
+        limited = np.asarray(m.integration_limit, bool) & ~diverged
         metric = np.asarray(getattr(m, self.metric), float)
-        limited = np.zeros_like(diverged)
-        if self.confirm is not None and diverged.any():
+        flagged = diverged | limited
+        if self.confirm is not None and flagged.any():
             again = self.confirm(values)
-            limited = diverged & ~np.asarray(again.diverged, bool)
-            metric = np.where(limited, np.asarray(getattr(again, self.metric)), metric)
-            diverged = diverged & ~limited
+            again_diverged = np.asarray(again.diverged, bool)
+            metric = np.where(flagged & ~again_diverged, np.asarray(getattr(again, self.metric)),
+                              metric)  # fmt: skip
+            diverged, limited = flagged & again_diverged, flagged & ~again_diverged
         return np.where(diverged, np.inf, metric), limited
 
     def printed_metric(self, values) -> np.ndarray:
