@@ -209,7 +209,7 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
         flag = f" (diverged at {r['diverged_at']:g} s)" if r["diverged"] else ""
         if r["seeds_diverged"] and not r["diverged"]:
             flag = f" ({r['seeds_diverged']} of {r['seeds']} seeds diverged)"
-        if r.get("seeds_limited"):  # not integrated faithfully: the integrator's figures
+        if r["seeds_limited"]:  # not integrated faithfully: the integrator's figures
             flag += f" ({r['seeds_limited']} of {r['seeds']} seeds at the integration limit)"
         cells = [_label(r["case"]) + (" *" if r["tuned"] else "") + flag]
         for i, c in enumerate(COLUMNS):
