@@ -56,6 +56,7 @@ from .control import stack as stack
 from .control import surface as surface
 from .control import unstack as unstack
 from .physics import Arm as Arm
+from .physics import Cylinder as Cylinder
 from .physics import IKResult as IKResult
 from .physics import LinkInertia as LinkInertia
 from .physics import PlantTerms as PlantTerms
@@ -65,6 +66,7 @@ from .physics import added_mass_velocity_torque as added_mass_velocity_torque
 from .physics import buoyancy_torque as buoyancy_torque
 from .physics import coriolis_matrix as coriolis_matrix
 from .physics import coriolis_product as coriolis_product
+from .physics import dh_placements as dh_placements
 from .physics import drag_torque as drag_torque
 from .physics import forward_dynamics as forward_dynamics
 from .physics import forward_kinematics as forward_kinematics
@@ -75,6 +77,7 @@ from .physics import inverse_kinematics as inverse_kinematics
 from .physics import jacobian_dot_qdot as jacobian_dot_qdot
 from .physics import link_frames as link_frames
 from .physics import link_inertia as link_inertia
+from .physics import load_urdf as load_urdf
 from .physics import make_arm as make_arm
 from .physics import mass_matrix as mass_matrix
 from .physics import paper_arm as paper_arm
@@ -114,6 +117,7 @@ __all__ = [
     "AdaptiveRates",
     "AddedMassModel",
     "Arm",
+    "Cylinder",
     "CASE_NAMES",
     "Case",
     "Desired",
@@ -157,6 +161,7 @@ __all__ = [
     "control_torque",
     "coriolis_matrix",
     "coriolis_product",
+    "dh_placements",
     "desired_motion",
     "drag_torque",
     "forward_dynamics",
@@ -172,6 +177,7 @@ __all__ = [
     "jacobian_dot_qdot",
     "link_frames",
     "link_inertia",
+    "load_urdf",
     "loop_dynamics",
     "make_arm",
     "make_gains",

@@ -32,7 +32,20 @@ def test_link_inertia_closed_form():
 @pytest.mark.parametrize(
     "change, field",
     [
-        (dict(dh=np.zeros((5, 3))), "dh"),
+        (dict(joint_offset=np.zeros((6, 2))), "joint_offset"),
+        (dict(joint_rotation=np.zeros((5, 3, 3))), "joint_rotation"),
+        (dict(joint_rotation=np.tile(np.diag([1.0, 1.0, -1.0]), (6, 1, 1))), "joint_rotation"),
+        (dict(link_mass=np.ones(6)), "link_com"),
+        (
+            dict(
+                link_mass=np.ones(6),
+                link_com=np.zeros((6, 3)),
+                link_inertia=-np.tile(np.eye(3), (6, 1, 1)),
+            ),
+            "link_inertia",
+        ),
+        (dict(joint_names=("a",) * 6), "joint_names"),
+        (dict(joint_limits=[(1.0, -1.0)] * 6), "joint_limits"),
         (dict(link_density=0.0), "link_density"),
         (dict(fluid_density=-1.0), "fluid_density"),
         (dict(cylinder_diameter=np.full(7, np.nan)), "cylinder_diameter"),

@@ -240,8 +240,14 @@ def test_the_python_api_refuses_mixed_dtypes_and_malformed_fields(arm):
     bad = [
         (lambda: arm.replace(cylinder_link=links + 0.7), "cylinder_link"),
         (lambda: arm.replace(quadrature_points=2.7), "quadrature_points"),
-        (lambda: arm.replace(dh=np.asarray(arm.dh) + 0j), "Arm.dh must be real"),
-        (lambda: arm.replace(dh=np.asarray(arm.dh).astype(str)), "Arm.dh must be real"),
+        (
+            lambda: arm.replace(joint_offset=np.asarray(arm.joint_offset) + 0j),
+            "Arm.joint_offset must be real",
+        ),
+        (
+            lambda: arm.replace(joint_offset=np.asarray(arm.joint_offset).astype(str)),
+            "Arm.joint_offset must be real",
+        ),
         (lambda: ja.paper_arm(dtype=jnp.float16), "float32 or float64"),
         (lambda: ja.paper_arm(dtype=jnp.int32), "float32 or float64"),
         (lambda: ja.paper_case(True), "unknown case"),

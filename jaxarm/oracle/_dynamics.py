@@ -12,7 +12,7 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 
-from ..physics._arm import NUM_JOINTS, Arm
+from ..physics._arm import Arm
 from ..physics._bodies import LinkInertia, link_inertia
 from ..physics._kinematics import angular_jacobians, link_frames, point_jacobians
 
@@ -20,7 +20,7 @@ from ..physics._kinematics import angular_jacobians, link_frames, point_jacobian
 def com_jacobians(frames: jax.Array, inertia: LinkInertia) -> jax.Array:
     """(6, 3, 6) position Jacobians of the six links' centres of mass."""
     com_world = jnp.einsum("lij,lj->li", frames[:, :3, :3], inertia.com) + frames[:, :3, 3]
-    return point_jacobians(frames, com_world, tuple(range(NUM_JOINTS)))
+    return point_jacobians(frames, com_world, tuple(range(frames.shape[0])))
 
 
 def mass_matrix_from_frames(frames: jax.Array, inertia: LinkInertia, com_jac: jax.Array):
@@ -80,7 +80,7 @@ def coriolis_matrix(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
     Ṁ - 2C is skew-symmetric. For C applied to one vector, `coriolis_product`
     is cheaper than forming the matrix.
     """
-    eye = jnp.eye(NUM_JOINTS, dtype=q.dtype)
+    eye = jnp.eye(q.shape[0], dtype=q.dtype)
     columns = jax.vmap(lambda v: coriolis_product(arm, q, qd, v))(eye)
     return columns.T
 

@@ -1,8 +1,9 @@
 """The arm and its plant, Eq. (1): kinematics, spatial algebra, the recursive dynamics
-with strip-theory hydrodynamics, and URDF export."""
+with strip-theory hydrodynamics, and URDF in and out."""
 
 from . import spatial as spatial
 from ._arm import Arm as Arm
+from ._arm import dh_placements as dh_placements
 from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
 from ._bodies import LinkInertia as LinkInertia
@@ -32,10 +33,13 @@ from ._spatial_arm import SpatialArm as SpatialArm
 from ._spatial_arm import spatial_arm as spatial_arm
 from ._terms import PlantTerms as PlantTerms
 from ._terms import acceleration as acceleration
+from ._urdf import Cylinder as Cylinder
+from ._urdf import load_urdf as load_urdf
 from ._urdf import to_urdf as to_urdf
 
 __all__ = [
     "Arm",
+    "Cylinder",
     "IKResult",
     "LinkInertia",
     "PlantTerms",
@@ -47,6 +51,7 @@ __all__ = [
     "cholesky_solve",
     "coriolis_matrix",
     "coriolis_product",
+    "dh_placements",
     "drag_torque",
     "forward_dynamics",
     "forward_kinematics",
@@ -57,6 +62,7 @@ __all__ = [
     "jacobian_dot_qdot",
     "link_frames",
     "link_inertia",
+    "load_urdf",
     "make_arm",
     "mass_matrix",
     "paper_arm",

@@ -1,4 +1,11 @@
-"""The arm as a pytree: D-H table, link cylinders and the water it moves in."""
+"""The arm as a pytree: joint placements, link bodies and the water it moves in.
+
+A serial chain of n revolute joints. Joint i's frame, at q_i = 0, sits at a fixed
+placement (rotation and origin) in frame i-1 (frame 0 is the base), and the joint
+turns frame i about its own z axis. The paper's modified D-H rows are one way to
+write such placements (`dh_placements`); a URDF's joint origins and axes are another
+(`jaxarm.load_urdf`).
+"""
 
 from __future__ import annotations
 
@@ -12,7 +19,7 @@ import numpy as np
 from ..base._dtypes import float_dtype
 from ..base._enums import AddedMassModel, parse
 
-NUM_JOINTS = 6
+PAPER_NUM_JOINTS = 6  # the paper's arm; any other arm has its own `Arm.num_joints`
 
 # Defaults for what the paper leaves out; each is a named parameter of `paper_arm`.
 DEFAULT_LINK_DIAMETER = 0.2  # m, every member a solid cylinder of this diameter
@@ -29,22 +36,34 @@ class Arm:
     and `quadrature_points` are static structure that may drive Python branches.
 
     Attributes:
-        dh: (6, 3) modified (Craig) D-H rows `(alpha_{i-1}, a_{i-1}, d_i)`, rad and m.
+        joint_offset: (n, 3) origin of joint frame i in frame i-1 (frame 0: the base), m.
+        joint_rotation: (n, 3, 3) axes of joint frame i at q_i = 0 in frame i-1; the
+            joint turns frame i about its own z axis.
         cylinder_start: (K, 3) start of each cylinder's axis, in its link's frame, m.
         cylinder_end: (K, 3) end of each cylinder's axis, in its link's frame, m.
         cylinder_diameter: (K,) cylinder diameters, m.
-        link_density: () density of the solid links, kg/m^3.
+        link_density: () density of the solid links, kg/m^3 (used only where the
+            link inertias come from the cylinders).
         fluid_density: () density of the water, kg/m^3.
         drag_coefficient: () Morison drag coefficient C_D.
         added_mass_coefficient: () Morison added-mass coefficient C_M.
         gravity: () gravitational acceleration along -z of the base, m/s^2.
-        cylinder_link: static, (K,) index 0..5 of the link that carries each cylinder.
+        link_mass: (n,) link masses, kg, or None: the links are the solid cylinders
+            they carry (`link_density`).
+        link_com: (n, 3) centres of mass in the link frames, m, or None (as link_mass).
+        link_inertia: (n, 3, 3) inertia tensors about the centres of mass in the link
+            frames, kg m^2, or None (as link_mass).
+        cylinder_link: static, (K,) index 0..n-1 of the link that carries each cylinder.
         quadrature_points: static, Gauss-Legendre points per cylinder for strip theory.
         added_mass_model: static, "lagrangian" (default) or "morison": how the
             added mass enters, see `added_mass_velocity_torque`.
+        joint_names: static, n names (URDF's, or "joint1".."jointn").
+        joint_limits: static, n (lower, upper) angle limits, rad (kept from a URDF
+            and written back by `to_urdf`; the simulator does not enforce them).
     """
 
-    dh: jax.Array
+    joint_offset: jax.Array
+    joint_rotation: jax.Array
     cylinder_start: jax.Array
     cylinder_end: jax.Array
     cylinder_diameter: jax.Array
@@ -53,13 +72,33 @@ class Arm:
     drag_coefficient: jax.Array
     added_mass_coefficient: jax.Array
     gravity: jax.Array
+    link_mass: jax.Array | None
+    link_com: jax.Array | None
+    link_inertia: jax.Array | None
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     quadrature_points: int = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
+    joint_names: tuple[str, ...] = dataclasses.field(metadata=dict(static=True))
+    joint_limits: tuple[tuple[float, float], ...] = dataclasses.field(metadata=dict(static=True))
 
     @property
     def dtype(self) -> jnp.dtype:
-        return self.dh.dtype
+        return self.joint_offset.dtype
+
+    @property
+    def num_joints(self) -> int:
+        """n, the number of joints (and of moving links)."""
+        return len(self.joint_names)
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Leading axes of a stacked batch of arms; () for one arm."""
+        return tuple(self.joint_offset.shape[:-2])
+
+    @property
+    def has_inertials(self) -> bool:
+        """True where the link inertias are given (`link_mass` ...), not the cylinders'."""
+        return self.link_mass is not None
 
     def replace(self, **changes) -> Arm:
         """A copy with some fields changed (checked like a new arm)."""
@@ -79,7 +118,8 @@ def _is_concrete(x) -> bool:
 
 def make_arm(
     *,
-    dh,
+    joint_offset,
+    joint_rotation,
     cylinder_start,
     cylinder_end,
     cylinder_diameter,
@@ -89,22 +129,33 @@ def make_arm(
     drag_coefficient=1.05,
     added_mass_coefficient=0.8,
     gravity=9.81,
+    link_mass=None,
+    link_com=None,
+    link_inertia=None,
     quadrature_points: int = DEFAULT_QUADRATURE_POINTS,
     added_mass_model: str = "lagrangian",
+    joint_names=None,
+    joint_limits=None,
     dtype=None,
 ) -> Arm:
     """Builds an `Arm`, checking every field.
 
     Args:
-        dh: (6, 3) modified D-H rows `(alpha_{i-1}, a_{i-1}, d_i)`.
+        joint_offset: (n, 3) origin of joint frame i in frame i-1.
+        joint_rotation: (n, 3, 3) rotation of joint frame i (at q_i = 0) in frame
+            i-1; each a proper rotation. `dh_placements` gives both from D-H rows.
         cylinder_start, cylinder_end: (K, 3) axis end points in the link frames.
         cylinder_diameter: (K,) diameters.
-        cylinder_link: K link indices in 0..5; every link needs at least one
-            cylinder, or the mass matrix is singular.
+        cylinder_link: K link indices in 0..n-1. Without given inertials every link
+            needs at least one cylinder, or the mass matrix is singular.
         link_density, fluid_density, drag_coefficient, added_mass_coefficient,
             gravity: scalars, see `Arm`.
+        link_mass, link_com, link_inertia: the links' mass properties, all three
+            or none (default: the solid cylinders').
         quadrature_points: Gauss-Legendre points per cylinder (>= 1).
         added_mass_model: "lagrangian" (energy-consistent, default) or "morison".
+        joint_names: n names; default "joint1".."jointn".
+        joint_limits: n (lower, upper) pairs, rad; default (-2π, 2π) each.
         dtype: float dtype of every array; default: JAX's default float.
 
     Returns:
@@ -115,12 +166,14 @@ def make_arm(
             non-positive value where a positive one is needed.
     """
     dtype = float_dtype(dtype, "Arm dtype")
-    cylinder_link = _link_indices(cylinder_link)
+    n = _num_joints(joint_offset)
+    cylinder_link = _link_indices(cylinder_link, n)
     if isinstance(quadrature_points, bool) or not isinstance(quadrature_points, int | np.integer):
         raise ValueError(f"Arm.quadrature_points must be an integer, got {quadrature_points!r}")
     k = len(cylinder_link)
     arrays = dict(
-        dh=(dh, (NUM_JOINTS, 3)),
+        joint_offset=(joint_offset, (n, 3)),
+        joint_rotation=(joint_rotation, (n, 3, 3)),
         cylinder_start=(cylinder_start, (k, 3)),
         cylinder_end=(cylinder_end, (k, 3)),
         cylinder_diameter=(cylinder_diameter, (k,)),
@@ -130,17 +183,59 @@ def make_arm(
         added_mass_coefficient=(added_mass_coefficient, ()),
         gravity=(gravity, ()),
     )
+    inertials = dict(link_mass=(n,), link_com=(n, 3), link_inertia=(n, 3, 3))
+    values = (link_mass, link_com, link_inertia)
+    given = {name: v for name, v in zip(inertials, values, strict=True) if v is not None}
+    if given and len(given) < 3:
+        missing = ", ".join(sorted(set(inertials) - set(given)))
+        raise ValueError(f"Arm: {', '.join(given)} given without {missing}: give all three or none")
+    arrays.update({name: (value, inertials[name]) for name, value in given.items()})
     out = {name: _field(name, value, shape, dtype) for name, (value, shape) in arrays.items()}
-    _check_cylinders(out["cylinder_start"], out["cylinder_end"], cylinder_link)
+    _check_rotations(out["joint_rotation"])
+    _check_cylinders(out["cylinder_start"], out["cylinder_end"], cylinder_link, n, bool(given))
+    if given:
+        _check_inertials(out["link_mass"], out["link_inertia"])
     if int(quadrature_points) < 1:
         raise ValueError(f"Arm.quadrature_points must be >= 1, got {quadrature_points}")
     added_mass_model = parse(AddedMassModel, added_mass_model, "Arm.added_mass_model")
     return Arm(
-        **out,
+        **{name: out.get(name) for name in (*arrays, *inertials)},
         cylinder_link=cylinder_link,
         quadrature_points=int(quadrature_points),
         added_mass_model=added_mass_model,
+        joint_names=_joint_names(joint_names, n),
+        joint_limits=_joint_limits(joint_limits, n),
     )
+
+
+def dh_placements(dh) -> tuple[np.ndarray, np.ndarray]:
+    """Joint placements from modified (Craig) D-H rows.
+
+    Row i, `(alpha_{i-1}, a_{i-1}, d_i)` in rad and m, places frame i at
+    RotX(alpha) TransX(a) TransZ(d) in frame i-1; the joint then turns about z_i.
+
+    Args:
+        dh: (n, 3) rows.
+
+    Returns:
+        `(joint_offset, joint_rotation)`, (n, 3) and (n, 3, 3), for `make_arm`.
+    """
+    dh = np.asarray(dh, dtype=float)
+    if dh.ndim != 2 or dh.shape[1] != 3:
+        raise ValueError(f"D-H rows must have shape (n, 3), got {dh.shape}")
+    alpha, a, d = dh[:, 0], dh[:, 1], dh[:, 2]
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    zero, one = np.zeros_like(ca), np.ones_like(ca)
+    offset = np.stack([a, -sa * d, ca * d], axis=-1)
+    rotation = np.stack(
+        [
+            np.stack([one, zero, zero], axis=-1),
+            np.stack([zero, ca, -sa], axis=-1),
+            np.stack([zero, sa, ca], axis=-1),
+        ],
+        axis=-2,
+    )
+    return offset, rotation
 
 
 # Table 1 of the paper: (alpha_{i-1} [deg], a_{i-1} [m], d_i [m]).
@@ -161,7 +256,7 @@ def _member_cylinders(dh_deg) -> list[tuple[int, np.ndarray, np.ndarray]]:
     z_{i+1}) is fixed in link i's frame, so it is a member of link i.
     """
     cylinders = []
-    for row in range(1, NUM_JOINTS):  # row r spans origin r -> r+1, fixed in link r
+    for row in range(1, len(dh_deg)):  # row r spans origin r -> r+1, fixed in link r
         alpha, a, d = dh_deg[row]
         alpha = math.radians(alpha)
         corner = np.array([a, 0.0, 0.0])
@@ -185,7 +280,8 @@ def paper_arm(
 ) -> Arm:
     """The 6-DOF underwater manipulator of the paper (Table 1, Section 4).
 
-    The members lie along the offsets between consecutive joint origins: link 2
+    The joints are placed by Table 1's modified D-H rows (`dh_placements`). The
+    members lie along the offsets between consecutive joint origins: link 2
     the 5.0 m upper arm and its 0.7 m offset, link 3 the 6.4 m forearm, links 4
     and 5 the 0.7 m and 0.995 m wrist members. Links 1 and 6 have no length in
     Table 1; they get a hub coaxial with joint 1 and a tool cylinder along -z6
@@ -208,8 +304,10 @@ def paper_arm(
     cylinders.append((5, np.zeros(3), np.array([0.0, 0.0, -end_effector_length])))
     dh = np.array(PAPER_DH_TABLE)
     dh[:, 0] = np.radians(dh[:, 0])
+    joint_offset, joint_rotation = dh_placements(dh)
     return make_arm(
-        dh=dh,
+        joint_offset=joint_offset,
+        joint_rotation=joint_rotation,
         cylinder_start=np.stack([c[1] for c in cylinders]),
         cylinder_end=np.stack([c[2] for c in cylinders]),
         cylinder_diameter=np.full(len(cylinders), link_diameter),
@@ -220,18 +318,45 @@ def paper_arm(
     )
 
 
-def _link_indices(cylinder_link) -> tuple[int, ...]:
+def _num_joints(joint_offset) -> int:
+    shape = np.shape(joint_offset)
+    if len(shape) != 2 or shape[1] != 3 or shape[0] < 1:
+        raise ValueError(f"Arm.joint_offset must have shape (n, 3) with n >= 1, got {shape}")
+    return int(shape[0])
+
+
+def _joint_names(names, n: int) -> tuple[str, ...]:
+    if names is None:
+        return tuple(f"joint{i + 1}" for i in range(n))
+    names = tuple(str(x) for x in names)
+    if len(names) != n or len(set(names)) != n:
+        raise ValueError(f"Arm.joint_names must be {n} distinct names, got {names}")
+    return names
+
+
+def _joint_limits(limits, n: int) -> tuple[tuple[float, float], ...]:
+    if limits is None:
+        return ((-2 * math.pi, 2 * math.pi),) * n
+    pairs = np.asarray(limits, dtype=float)
+    if pairs.shape != (n, 2) or np.any(np.isnan(pairs)) or np.any(pairs[:, 0] > pairs[:, 1]):
+        raise ValueError(f"Arm.joint_limits must be {n} (lower, upper) pairs, got {limits!r}")
+    return tuple((float(lo), float(hi)) for lo, hi in pairs)
+
+
+def _link_indices(cylinder_link, n: int) -> tuple[int, ...]:
     """The cylinders' link indices as ints, or ValueError."""
     links = np.asarray(cylinder_link).ravel()
-    if not (
-        np.issubdtype(links.dtype, np.integer) or (links.size and np.all(links == np.round(links)))
+    if links.size and not (
+        np.issubdtype(links.dtype, np.integer) or np.all(links == np.round(links))
     ):
-        raise ValueError(f"Arm.cylinder_link must be link indices 0..5, got {cylinder_link!r}")
+        raise ValueError(
+            f"Arm.cylinder_link must be link indices 0..{n - 1}, got {cylinder_link!r}"
+        )
     return tuple(int(i) for i in links)
 
 
 _POSITIVE_FIELDS = ("cylinder_diameter", "link_density", "fluid_density")
-_NON_NEGATIVE_FIELDS = ("drag_coefficient", "added_mass_coefficient", "gravity")
+_NON_NEGATIVE_FIELDS = ("drag_coefficient", "added_mass_coefficient", "gravity", "link_mass")
 
 
 def _field(name: str, value, shape: tuple, dtype) -> jax.Array:
@@ -249,23 +374,47 @@ def _field(name: str, value, shape: tuple, dtype) -> jax.Array:
             raise ValueError(f"Arm.{name} contains NaN or inf: {v}")
         if name in _POSITIVE_FIELDS and np.any(v <= 0):
             raise ValueError(f"Arm.{name} must be positive, got {v}")
-        if name in _NON_NEGATIVE_FIELDS and v < 0:
+        if name in _NON_NEGATIVE_FIELDS and np.any(v < 0):
             raise ValueError(f"Arm.{name} must be non-negative, got {v}")
     return value
 
 
-def _check_cylinders(start, end, cylinder_link: tuple[int, ...]) -> None:
-    """Every cylinder has a length and a link, and every link has a cylinder."""
+def _check_rotations(rotation) -> None:
+    """Each placement's rotation is proper: RᵀR = 1 and det R = +1 (to 1e-6)."""
+    if not _is_concrete(rotation):
+        return
+    r = np.asarray(rotation, dtype=float)
+    error = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(axis=(-1, -2))
+    bad = [i + 1 for i in np.flatnonzero((error > 1e-6) | (np.linalg.det(r) < 0))]
+    if bad:
+        raise ValueError(f"Arm.joint_rotation of joints {bad} is not a proper rotation")
+
+
+def _check_cylinders(start, end, cylinder_link: tuple[int, ...], n: int, inertials: bool) -> None:
+    """Every cylinder has a length and a link; without given inertials, every link has one."""
     if _is_concrete(start):
         lengths = np.linalg.norm(np.asarray(end) - np.asarray(start), axis=-1)
         if np.any(lengths <= 0):
-            bad = [i for i, n in enumerate(lengths) if n <= 0]
+            bad = [i for i, x in enumerate(lengths) if x <= 0]
             raise ValueError(f"Arm cylinders {bad} have non-positive length")
-    if any(i < 0 or i >= NUM_JOINTS for i in cylinder_link):
-        raise ValueError(f"Arm.cylinder_link entries must be in 0..5, got {cylinder_link}")
-    missing = sorted(set(range(NUM_JOINTS)) - set(cylinder_link))
-    if missing:
+    if any(i < 0 or i >= n for i in cylinder_link):
+        raise ValueError(f"Arm.cylinder_link entries must be in 0..{n - 1}, got {cylinder_link}")
+    missing = sorted(set(range(n)) - set(cylinder_link))
+    if missing and not inertials:
         raise ValueError(
             f"Arm.cylinder_link: links {[i + 1 for i in missing]} carry no cylinder, "
             "so they have no mass and the mass matrix is singular"
         )
+
+
+def _check_inertials(mass, inertia) -> None:
+    """Given inertia tensors are symmetric and positive semi-definite."""
+    if not _is_concrete(inertia):
+        return
+    tensor = np.asarray(inertia, dtype=float)
+    scale = np.maximum(np.abs(tensor).max(axis=(-1, -2)), 1e-300)
+    asym = np.abs(tensor - np.swapaxes(tensor, -1, -2)).max(axis=(-1, -2)) / scale
+    low = np.linalg.eigvalsh(0.5 * (tensor + np.swapaxes(tensor, -1, -2))).min(axis=-1)
+    bad = [i + 1 for i in np.flatnonzero((asym > 1e-9) | (low < -1e-9 * scale))]
+    if bad:
+        raise ValueError(f"Arm.link_inertia of links {bad} is not symmetric positive semi-definite")

@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arm import NUM_JOINTS, Arm
+from ._arm import Arm
 
 
 class CylinderGeometry(NamedTuple):
@@ -38,12 +38,12 @@ def cylinder_geometry(arm: Arm) -> CylinderGeometry:
 
 
 class LinkInertia(NamedTuple):
-    """Mass properties of the six links, each in its own frame.
+    """Mass properties of the n links, each in its own frame.
 
     Attributes:
-        mass: (6,) kg.
-        com: (6, 3) centre of mass, m.
-        inertia: (6, 3, 3) inertia tensor about the centre of mass, kg m^2.
+        mass: (n,) kg.
+        com: (n, 3) centre of mass, m.
+        inertia: (n, 3, 3) inertia tensor about the centre of mass, kg m^2.
     """
 
     mass: jax.Array
@@ -53,12 +53,22 @@ class LinkInertia(NamedTuple):
 
 def _link_sum(arm: Arm, per_cylinder: jax.Array) -> jax.Array:
     """Sums a per-cylinder quantity over the cylinders of each link."""
-    onehot = np.eye(NUM_JOINTS)[np.asarray(arm.cylinder_link)]  # (K, 6), static
-    return jnp.tensordot(jnp.asarray(onehot.T, per_cylinder.dtype), per_cylinder, axes=1)
+    onehot = link_onehot(arm)  # (n, K), static
+    return jnp.tensordot(jnp.asarray(onehot, per_cylinder.dtype), per_cylinder, axes=1)
+
+
+def link_onehot(arm: Arm) -> np.ndarray:
+    """(n, K) static: 1 where cylinder k is on link l."""
+    onehot = np.zeros((arm.num_joints, len(arm.cylinder_link)))
+    onehot[np.asarray(arm.cylinder_link, dtype=int), np.arange(len(arm.cylinder_link))] = 1.0
+    return onehot
 
 
 def link_inertia(arm: Arm) -> LinkInertia:
-    """Mass, centre of mass and inertia of each link from its solid cylinders."""
+    """Mass, centre of mass and inertia of each link: the arm's own where given
+    (`Arm.link_mass` ...), else those of its solid cylinders."""
+    if arm.has_inertials:
+        return LinkInertia(arm.link_mass, arm.link_com, arm.link_inertia)
     geo = cylinder_geometry(arm)
     mass_k = arm.link_density * geo.volume
     com_k = 0.5 * (arm.cylinder_start + arm.cylinder_end)

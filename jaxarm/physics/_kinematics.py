@@ -8,50 +8,49 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arm import NUM_JOINTS, Arm
+from ._arm import Arm
 
 
-def _dh_transform(alpha, a, d, theta):
-    """Modified D-H: RotX(alpha) TransX(a) RotZ(theta) TransZ(d)."""
-    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
-    ct, st = jnp.cos(theta), jnp.sin(theta)
-    zero, one = jnp.zeros_like(theta), jnp.ones_like(theta)
-    return jnp.stack(
-        [
-            jnp.stack([ct, -st, zero, a]),
-            jnp.stack([st * ca, ct * ca, -sa, -sa * d]),
-            jnp.stack([st * sa, ct * sa, ca, ca * d]),
-            jnp.stack([zero, zero, zero, one]),
-        ]
-    )
+def turned(rotation: jax.Array, theta: jax.Array) -> jax.Array:
+    """R RotZ(θ): a placement's axes after its joint turned by θ, as two column mixes
+    (R's z column stays); any leading axes broadcast."""
+    c, s = jnp.cos(theta)[..., None], jnp.sin(theta)[..., None]
+    x, y, z = rotation[..., :, 0], rotation[..., :, 1], rotation[..., :, 2]
+    return jnp.stack([c * x + s * y, c * y - s * x, z], axis=-1)
+
+
+def _joint_transform(offset, rotation, theta):
+    """(4, 4) frame i in frame i-1: the placement, then RotZ(θ)."""
+    top = jnp.concatenate([turned(rotation, theta), offset[:, None]], axis=1)
+    bottom = jnp.asarray([[0.0, 0.0, 0.0, 1.0]], dtype=top.dtype)
+    return jnp.concatenate([top, bottom], axis=0)
 
 
 def link_frames(arm: Arm, q: jax.Array) -> jax.Array:
-    """Poses of the six link frames in the base frame.
+    """Poses of the n link frames in the base frame.
 
     Args:
         arm: the arm.
-        q: (6,) joint angles, rad.
+        q: (n,) joint angles, rad.
 
     Returns:
-        (6, 4, 4) homogeneous transforms; frame i rotates about its z axis with joint i.
+        (n, 4, 4) homogeneous transforms; frame i rotates about its z axis with joint i.
     """
     with jax.named_scope("link_frames"):
         frames = []
         pose = jnp.eye(4, dtype=q.dtype)
-        for i in range(NUM_JOINTS):  # unrolled: six small matmuls beat a scan
-            alpha, a, d = arm.dh[i]
-            pose = pose @ _dh_transform(alpha, a, d, q[i])
+        for i in range(arm.num_joints):  # unrolled: a few small matmuls beat a scan
+            pose = pose @ _joint_transform(arm.joint_offset[i], arm.joint_rotation[i], q[i])
             frames.append(pose)
         return jnp.stack(frames)
 
 
 def forward_kinematics(arm: Arm, q: jax.Array) -> jax.Array:
-    """End-effector pose (origin and axes of frame 6).
+    """End-effector pose (origin and axes of the last frame, n).
 
     Args:
         arm: the arm.
-        q: (6,) joint angles, rad.
+        q: (n,) joint angles, rad.
 
     Returns:
         (4, 4) homogeneous transform in the base frame.
@@ -59,54 +58,56 @@ def forward_kinematics(arm: Arm, q: jax.Array) -> jax.Array:
     return link_frames(arm, q)[-1]
 
 
-# mask[i, j] = 1 where joint j moves link i (j <= i).
-_CHAIN_MASK = np.tril(np.ones((NUM_JOINTS, NUM_JOINTS)))
+def _chain_mask(n: int) -> np.ndarray:
+    """mask[i, j] = 1 where joint j moves link i (j <= i)."""
+    return np.tril(np.ones((n, n)))
 
 
 def point_jacobians(frames: jax.Array, points: jax.Array, links) -> jax.Array:
     """Position Jacobians of points fixed to links.
 
     Args:
-        frames: (6, 4, 4) link frames from `link_frames`.
+        frames: (n, 4, 4) link frames from `link_frames`.
         points: (N, 3) points in the base frame.
         links: static (N,) index of the link each point is fixed to.
 
     Returns:
-        (N, 3, 6): column j is z_j x (p - o_j) where joint j moves the point, else 0.
+        (N, 3, n): column j is z_j x (p - o_j) where joint j moves the point, else 0.
     """
     axes, origins = frames[:, :3, 2], frames[:, :3, 3]
-    lever = points[:, None, :] - origins[None, :, :]  # (N, 6, 3)
-    cols = jnp.cross(axes[None, :, :], lever)  # (N, 6, 3)
-    mask = jnp.asarray(_CHAIN_MASK[np.asarray(links)], dtype=points.dtype)  # (N, 6)
+    lever = points[:, None, :] - origins[None, :, :]  # (N, n, 3)
+    cols = jnp.cross(axes[None, :, :], lever)  # (N, n, 3)
+    mask = _chain_mask(frames.shape[0])[np.asarray(links, dtype=int)]
+    mask = jnp.asarray(mask, dtype=points.dtype)  # (N, n)
     return jnp.swapaxes(cols * mask[:, :, None], 1, 2)
 
 
 def angular_jacobians(frames: jax.Array) -> jax.Array:
-    """(6, 3, 6) angular-velocity Jacobians of the six links."""
-    axes = frames[:, :3, 2]  # (6, 3)
-    mask = jnp.asarray(_CHAIN_MASK, dtype=frames.dtype)
+    """(n, 3, n) angular-velocity Jacobians of the n links."""
+    axes = frames[:, :3, 2]  # (n, 3)
+    mask = jnp.asarray(_chain_mask(frames.shape[0]), dtype=frames.dtype)
     return mask[:, None, :] * axes.T[None, :, :]
 
 
 def end_effector_jacobian(frames: jax.Array) -> jax.Array:
-    """(6, 6) geometric Jacobian of frame 6's origin from the link frames: rows 0-2
+    """(6, n) geometric Jacobian of frame n's origin from the link frames: rows 0-2
     its linear velocity, rows 3-5 its angular velocity, both in the base frame."""
-    linear = point_jacobians(frames, frames[-1:, :3, 3], (NUM_JOINTS - 1,))[0]
+    linear = point_jacobians(frames, frames[-1:, :3, 3], (frames.shape[0] - 1,))[0]
     return jnp.concatenate([linear, angular_jacobians(frames)[-1]], axis=0)
 
 
 def position_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
-    """(3, 6) Jacobian of the end-effector position (origin of frame 6)."""
+    """(3, n) Jacobian of the end-effector position (origin of frame n)."""
     return end_effector_jacobian(link_frames(arm, q))[:3]
 
 
 def geometric_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6, 6) geometric Jacobian of the end effector (see `end_effector_jacobian`)."""
+    """(6, n) geometric Jacobian of the end effector (see `end_effector_jacobian`)."""
     return end_effector_jacobian(link_frames(arm, q))
 
 
 def jacobian_dot_qdot(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
-    """(6,) J̇(q, q̇) q̇: the end effector's linear and angular acceleration at q̈ = 0."""
+    """(6,) J̇(q, q̇) q̇ for (n,) q, q̇: the end effector's linear and angular acceleration at q̈ = 0."""
     return jax.jvp(lambda q_: geometric_jacobian(arm, q_) @ qd, (q,), (qd,))[1]
 
 
@@ -131,7 +132,7 @@ class IKResult(NamedTuple):
     """Inverse kinematics solution.
 
     Attributes:
-        q: (6,) joint angles, rad.
+        q: (n,) joint angles, rad.
         residual: () norm of `pose_error` at q (m and rad mixed).
     """
 
@@ -154,7 +155,7 @@ def inverse_kinematics(
     Args:
         arm: the arm.
         target_pose: (4, 4) desired end-effector pose.
-        q_init: (6,) starting guess.
+        q_init: (n,) starting guess.
         iterations: Newton steps (static).
         damping: lambda in dq = J^T (J J^T + lambda^2 I)^-1 e.
 

@@ -40,7 +40,8 @@ import numpy as np
 from ..base._carry import zeros_like_carry
 from ..base._enums import Dynamics
 from ..base._smooth import safe_sqrt
-from ._arm import NUM_JOINTS, Arm
+from ._arm import Arm
+from ._kinematics import turned
 from ._spatial_arm import Cylinders, SpatialArm, spatial_arm
 from ._terms import PlantTerms, forward_dynamics_of, register_plant
 from .spatial import (
@@ -59,43 +60,34 @@ from .spatial import (
 )
 
 
-def _joint_rotations(sp: SpatialArm, q: jax.Array) -> jax.Array:
-    """(6, 3, 3) RotX(α_{i-1}) RotZ(θ_i): frame i's axes in frame i-1."""
-    ct, st = jnp.cos(q), jnp.sin(q)
-    ca, sa = sp.cos_alpha, sp.sin_alpha
-    zero = jnp.zeros_like(q)
-    rows = [
-        jnp.stack([ct, -st, zero], axis=-1),
-        jnp.stack([ca * st, ca * ct, -sa], axis=-1),
-        jnp.stack([sa * st, sa * ct, ca], axis=-1),
-    ]
-    return jnp.stack(rows, axis=-2)
-
-
 def _per_cylinder(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
-    """(K, ...) rows of the per-link `x` (6, ...): each cylinder's link's row."""
+    """(K, ...) rows of the per-link `x` (n, ...): each cylinder's link's row."""
+    if not links:
+        return jnp.zeros((0, *x.shape[1:]), x.dtype)
     rows = parts(x, 0)
     return jnp.stack([rows[link] for link in links])
 
 
-def _per_link(x: jax.Array, links: tuple[int, ...]) -> jax.Array:
-    """(6, ...) sums of the per-cylinder rows `x` (K, ...) over each link's cylinders
-    (every link has at least one, `Arm` checks)."""
-    rows = parts(x, 0)
-    sums = [None] * NUM_JOINTS
+def _per_link(x: jax.Array, n: int, links: tuple[int, ...]) -> jax.Array:
+    """(n, ...) sums of the per-cylinder rows `x` (K, ...) over each link's cylinders
+    (zero for a link that carries none: it feels no water)."""
+    rows = parts(x, 0) if links else []
+    sums = [None] * n
     for row, link in zip(rows, links, strict=True):
         sums[link] = row if sums[link] is None else sums[link] + row
-    return jnp.stack(sums)
+    zero = jnp.zeros(x.shape[1:], x.dtype)
+    return jnp.stack([zero if row is None else row for row in sums])
 
 
 def _drag_wrench(cyl: Cylinders, links, w, v):
-    """(n, f), (6, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
-    link origin; w, v: (6, 3) link twists; links: each cylinder's link (static).
+    """(n, f), (n, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
+    link origin; w, v: (n, 3) link twists; links: each cylinder's link (static).
 
     Along a cylinder the normal velocity is affine, v_n(ξ) = P(v + ω x start) + ξ ω x span
     (ω x span is already normal to the axis), and the moment of the point forces is
     start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
     """
+    n = w.shape[0]
     w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
     v0 = v + cross(w, cyl.start)
     vn0 = v0 - dot(v0, cyl.axis)[..., None] * cyl.axis
@@ -106,7 +98,7 @@ def _drag_wrench(cyl: Cylinders, links, w, v):
     total = add_up(force, -2)  # (K, 3)
     first = add_up(xi * force, -2)  # Σ ξ_i f_i
     moment = cross(cyl.start, total) + cross(cyl.span, first)
-    return _per_link(moment, links), _per_link(total, links)
+    return _per_link(moment, n, links), _per_link(total, n, links)
 
 
 def _morison_wrench(cyl: Cylinders, links, w, v):
@@ -115,6 +107,7 @@ def _morison_wrench(cyl: Cylinders, links, w, v):
     Along a cylinder v_p(ξ) = v0 + ξ ω x span is affine, so with b0 = ω x v0 and
     b1 = ω x (ω x span) the force ∫ μ P (b0 + ξ b1) dξ and its moment are closed forms.
     """
+    n = w.shape[0]
     w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
     v0 = v + cross(w, cyl.start)
     b0 = cross(w, v0)
@@ -127,30 +120,28 @@ def _morison_wrench(cyl: Cylinders, links, w, v):
     force = mu * normal(b0 + b1 / 2)
     first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
     moment = cross(cyl.start, force) + cross(cyl.span, first)
-    return _per_link(moment, links), _per_link(force, links)
+    return _per_link(moment, n, links), _per_link(force, n, links)
 
 
 class _Sweep(NamedTuple):
-    world_rotation: jax.Array  # (6, 3, 3) link axes in the base frame
-    world_origin: jax.Array  # (6, 3) link origins in the base frame
-    torques: jax.Array  # (6 channels, 6 joints), see _CHANNELS
+    world_rotation: jax.Array  # (n, 3, 3) link axes in the base frame
+    world_origin: jax.Array  # (n, 3) link origins in the base frame
+    torques: jax.Array  # (6 channels, n joints), see _CHANNELS
     mass: jax.Array  # (2, 6, 6): rigid, added
 
 
 _CHANNELS = ("coriolis", "coriolis_reference", "added_mass_velocity", "gravity", "buoyancy", "drag")
-_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)))
-_STRICT_UPPER = np.triu(np.ones((NUM_JOINTS, NUM_JOINTS)), 1)
 
 
 def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
-    """The outward recursion, a `lax.scan` over the links (compiled once, not six
-    times: unrolled, the gradient of the sweep compiled much slower), then, for all
+    """The outward recursion, a `lax.scan` over the links (compiled once, not once
+    per link: unrolled, the gradient of the sweep compiled much slower), then, for all
     links at once in the base frame, the inward sums of the wrenches into the joints
     and the composite inertias."""
     dtype = q.dtype
     z = jnp.asarray([0.0, 0.0, 1.0], dtype)
-    rot = _joint_rotations(sp, q)
-    rates = jnp.stack([qd, v], axis=-1)  # (6, 2): channel 0 from q̇, 1 from v
+    rot = turned(sp.rotation, q)  # (n, 3, 3) frame i's axes in frame i-1
+    rates = jnp.stack([qd, v], axis=-1)  # (n, 2): channel 0 from q̇, 1 from v
 
     # Checkpointed, saving nothing: a gradient recomputes the body instead of storing
     # each of its many small intermediates per link (gradient about 5 % faster, its
@@ -180,13 +171,13 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
             outward, init, (rot, sp.offset, rates, qd)
         )
 
-    with jax.named_scope("link_wrenches"):  # every link at once, (6, ...) arrays
-        swap = lambda x: jnp.swapaxes(x, 0, 1)  # (6, 2, 3) -> (2, 6, 3)
+    with jax.named_scope("link_wrenches"):  # every link at once, (n, ...) arrays
+        swap = lambda x: jnp.swapaxes(x, 0, 1)  # (n, 2, 3) -> (2, n, 3)
         up = world_r[:, 2, :]  # world z in each link frame
         wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
 
     # Joint i's unit twist about the base origin, (z_i, o_i x z_i), in the base frame.
-    axes = world_r[:, :, 2]  # (6, 3)
+    axes = world_r[:, :, 2]  # (n, 3)
     axis_moments = cross(world_o, axes)
 
     def to_base(n, f):
@@ -222,16 +213,17 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
         # M[i, j] = S_iᵀ Ic_j S_j for i <= j, every pair at once.
         upper = joint_power(col_n[..., :, None, :], col_f[..., :, None, :])  # (2, j, i)
         upper = jnp.swapaxes(upper, -1, -2)
-        mass = upper * jnp.asarray(_UPPER, dtype) + jnp.swapaxes(
-            upper * jnp.asarray(_STRICT_UPPER, dtype), -1, -2
+        n = q.shape[0]
+        mass = upper * jnp.asarray(np.triu(np.ones((n, n))), dtype) + jnp.swapaxes(
+            upper * jnp.asarray(np.triu(np.ones((n, n)), 1), dtype), -1, -2
         )
     return _Sweep(world_r, world_o, torques, mass)
 
 
 def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
-    """(n, f), each (6 channels, 6 links, 3), in the link frames; channels as `_CHANNELS`.
+    """(n, f), each (6 channels, n links, 3), in the link frames; channels as `_CHANNELS`.
 
-    up: (6, 3) world z in each link's frame; tw, tv, bw, bv: (2, 6, 3) the twists and
+    up: (n, 3) world z in each link's frame; tw, tv, bw, bv: (2, n, 3) the twists and
     bias accelerations of the channels q̇ and v.
     """
     w, vel, wr, vr = tw[0], tv[0], tw[1], tv[1]
@@ -273,7 +265,7 @@ def spatial_plant_terms(
         v = jnp.zeros_like(qd) if v is None else v
         sweep = _sweep(sp, q, qd, v)
         tip = sweep.world_origin[-1]
-        axes = sweep.world_rotation[:, :, 2]  # (6, 3) joint axes in the base frame
+        axes = sweep.world_rotation[:, :, 2]  # (n, 3) joint axes in the base frame
         jacobian = cross(axes, tip - sweep.world_origin).T  # column j: z_j x (p - o_j)
         t = sweep.torques
         return PlantTerms(
@@ -295,8 +287,8 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
 
     Args:
         arm: the arm.
-        q, qd: (6,) joint angles and velocities.
-        v: optional (6,) vector for `coriolis_reference` = C(q, q̇) v (the
+        q, qd: (n,) joint angles and velocities.
+        v: optional (n,) vector for `coriolis_reference` = C(q, q̇) v (the
             controller's C θ̇_r).
 
     Returns:
@@ -315,44 +307,44 @@ register_plant(Dynamics.RECURSIVE, _recursive_plant)
 
 
 def mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6, 6) rigid-body mass matrix M(q) of the dry arm (composite rigid bodies)."""
+    """(n, n) rigid-body mass matrix M(q) of the dry arm (composite rigid bodies)."""
     zeros = jnp.zeros_like(q)
     return plant_terms(arm, q, zeros).mass
 
 
 def added_mass_matrix(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6, 6) added-mass inertia M_A(q) = Σ ∫ ρ C_M A J(ξ)ᵀ (I - eeᵀ) J(ξ) dℓ."""
+    """(n, n) added-mass inertia M_A(q) = Σ ∫ ρ C_M A J(ξ)ᵀ (I - eeᵀ) J(ξ) dℓ."""
     return plant_terms(arm, q, jnp.zeros_like(q)).added_mass
 
 
 def gravity(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6,) gravity torque G(q) = dV/dq of the dry arm (buoyancy not included)."""
+    """(n,) gravity torque G(q) = dV/dq of the dry arm (buoyancy not included)."""
     return plant_terms(arm, q, jnp.zeros_like(q)).gravity
 
 
 def coriolis_product(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array) -> jax.Array:
-    """(6,) C(q, q̇) v of the dry rigid body (Christoffel-consistent), without forming C."""
+    """(n,) C(q, q̇) v of the dry rigid body (Christoffel-consistent), without forming C."""
     return plant_terms(arm, q, qd, v).coriolis_reference
 
 
 def coriolis_matrix(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
-    """(6, 6) Coriolis and centrifugal matrix C(q, q̇) with Ṁ - 2C skew-symmetric."""
-    eye = jnp.eye(NUM_JOINTS, dtype=q.dtype)
+    """(n, n) Coriolis and centrifugal matrix C(q, q̇) with Ṁ - 2C skew-symmetric."""
+    eye = jnp.eye(q.shape[0], dtype=q.dtype)
     return jax.vmap(lambda e: coriolis_product(arm, q, qd, e))(eye).T
 
 
 def buoyancy_torque(arm: Arm, q: jax.Array) -> jax.Array:
-    """(6,) buoyancy torque: ρ g A per unit length upward along every cylinder."""
+    """(n,) buoyancy torque: ρ g A per unit length upward along every cylinder."""
     return plant_terms(arm, q, jnp.zeros_like(q)).buoyancy
 
 
 def drag_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
-    """(6,) drag torque: ½ ρ C_D D |v_n| v_n per unit length on the normal velocity."""
+    """(n,) drag torque: ½ ρ C_D D |v_n| v_n per unit length on the normal velocity."""
     return plant_terms(arm, q, qd).drag
 
 
 def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
-    """(6,) the added-mass torque at q̈ = 0, by `arm.added_mass_model`:
+    """(n,) the added-mass torque at q̈ = 0, by `arm.added_mass_model`:
 
     "lagrangian" (default): Kirchhoff's V x* K V per link, C_A(q, q̇) q̇ of the fluid's
     kinetic energy ½ q̇ᵀ M_A q̇; it keeps d/dt(M + M_A) - 2(C + C_A) skew and
@@ -362,30 +354,30 @@ def added_mass_velocity_torque(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Arr
 
 
 def hydrodynamic_torque(arm: Arm, q: jax.Array, qd: jax.Array, qdd: jax.Array) -> jax.Array:
-    """(6,) τ_h of Eq. (1): buoyancy + drag + added mass, on the left-hand side.
+    """(n,) τ_h of Eq. (1): buoyancy + drag + added mass, on the left-hand side.
 
     Args:
         arm: the arm.
-        q, qd, qdd: (6,) joint angles, velocities, accelerations.
+        q, qd, qdd: (n,) joint angles, velocities, accelerations.
 
     Returns:
-        (6,) torque; τ_h(q, q̇, q̈) - τ_h(q, q̇, 0) = M_A(q) q̈.
+        (n,) torque; τ_h(q, q̇, q̈) - τ_h(q, q̇, 0) = M_A(q) q̈.
     """
     return plant_terms(arm, q, qd).hydrodynamic(qdd)
 
 
 forward_dynamics = forward_dynamics_of(
     plant_terms,
-    """(6,) joint accelerations q̈ of Eq. (1), water included.
+    """(n,) joint accelerations q̈ of Eq. (1), water included.
 
     Args:
         arm: the arm.
-        q, qd: (6,) joint angles (rad) and velocities (rad/s).
-        tau: (6,) joint torques, N m.
-        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        q, qd: (n,) joint angles (rad) and velocities (rad/s).
+        tau: (n,) joint torques, N m.
+        tau_d: (n,) disturbance torque on the left of Eq. (1); default zero.
         f_ext: (3,) external force at the end effector, base frame, N; default zero.
 
     Returns:
-        (6,) q̈.
+        (n,) q̈.
     """,
 )

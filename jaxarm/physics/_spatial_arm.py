@@ -14,8 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._arm import NUM_JOINTS, Arm
-from ._bodies import cylinder_geometry, link_inertia
+from ._arm import Arm
+from ._bodies import cylinder_geometry, link_inertia, link_onehot
 from .spatial import Inertia, matmul, rigid_inertia, skew
 
 
@@ -51,22 +51,21 @@ class SpatialArm:
     rollout with `spatial_arm` (it is a pytree: vmap and differentiate through it).
 
     Attributes:
-        cos_alpha, sin_alpha: (6,) of the D-H twist angles α_{i-1}.
-        offset: (6, 3) origin of frame i in frame i-1 (constant in modified D-H), m.
-        rigid: `Inertia` with (6, 3, 3) blocks: the solid links about their origins.
-        added: `Inertia` with (6, 3, 3) blocks: the added mass of their cylinders.
-        mass: (6,) link masses, kg.
-        first_moment: (6, 3) mass times centre of mass, kg m.
-        lift: (6,) buoyancy ρ g V of each link's cylinders, N.
-        lift_moment: (6, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
+        rotation: (n, 3, 3) joint frame i's axes at q_i = 0 in frame i-1.
+        offset: (n, 3) origin of frame i in frame i-1, m.
+        rigid: `Inertia` with (n, 3, 3) blocks: the links about their origins.
+        added: `Inertia` with (n, 3, 3) blocks: the added mass of their cylinders.
+        mass: (n,) link masses, kg.
+        first_moment: (n, 3) mass times centre of mass, kg m.
+        lift: (n,) buoyancy ρ g V of each link's cylinders, N.
+        lift_moment: (n, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
         cylinders: `Cylinders`.
         cylinder_link: static, as `Arm.cylinder_link`: the link of each cylinder.
         added_mass_model: static, as `Arm.added_mass_model`.
     """
 
-    cos_alpha: jax.Array
-    sin_alpha: jax.Array
+    rotation: jax.Array
     offset: jax.Array
     rigid: Inertia
     added: Inertia
@@ -102,9 +101,6 @@ def spatial_arm(arm: Arm) -> SpatialArm:
     """The per-link, state-independent quantities of `arm` for the recursive plant."""
     with jax.named_scope("spatial_arm"):
         dtype = arm.dtype
-        alpha, a, d = arm.dh[:, 0], arm.dh[:, 1], arm.dh[:, 2]
-        ca, sa = jnp.cos(alpha), jnp.sin(alpha)
-        offset = jnp.stack([a, -sa * d, ca * d], axis=-1)
         inertia = link_inertia(arm)
         rigid = rigid_inertia(inertia.mass, inertia.com, inertia.inertia)
 
@@ -112,8 +108,7 @@ def spatial_arm(arm: Arm) -> SpatialArm:
         span = arm.cylinder_end - arm.cylinder_start
         mu = arm.fluid_density * arm.added_mass_coefficient * geo.area * geo.length
         per_cylinder = _cylinder_added_inertia(arm.cylinder_start, span, geo.axis, mu)
-        links = np.asarray(arm.cylinder_link)
-        onehot = jnp.asarray(np.eye(NUM_JOINTS)[links].T, dtype)  # (6, K), static
+        onehot = jnp.asarray(link_onehot(arm), dtype)  # (n, K), static
         added = Inertia(*(jnp.einsum("lk,kij->lij", onehot, x) for x in per_cylinder))
 
         lift_k = arm.fluid_density * arm.gravity * geo.volume
@@ -132,9 +127,8 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             nodes=xi,
         )
         return SpatialArm(
-            cos_alpha=ca,
-            sin_alpha=sa,
-            offset=offset,
+            rotation=arm.joint_rotation,
+            offset=arm.joint_offset,
             rigid=rigid,
             added=added,
             mass=inertia.mass,

@@ -23,14 +23,14 @@ class PlantTerms(NamedTuple):
     plant and the controller's nominal model.
 
     Attributes:
-        mass: (6, 6) rigid-body M(q).
-        added_mass: (6, 6) added-mass M_A(q).
-        coriolis: (6,) C(q, q̇) q̇ of the rigid body.
-        coriolis_reference: (6,) C(q, q̇) v for the extra vector v (zeros if none).
-        added_mass_velocity: (6,) the added-mass torque at q̈ = 0.
-        gravity: (6,) G(q).
-        buoyancy: (6,) buoyancy torque.
-        drag: (6,) drag torque.
+        mass: (n, n) rigid-body M(q).
+        added_mass: (n, n) added-mass M_A(q).
+        coriolis: (n,) C(q, q̇) q̇ of the rigid body.
+        coriolis_reference: (n,) C(q, q̇) v for the extra vector v (zeros if none).
+        added_mass_velocity: (n,) the added-mass torque at q̈ = 0.
+        gravity: (n,) G(q).
+        buoyancy: (n,) buoyancy torque.
+        drag: (n,) drag torque.
         position: (3,) end-effector position.
         jacobian: (3, 6) end-effector position Jacobian.
     """
@@ -47,11 +47,11 @@ class PlantTerms(NamedTuple):
     jacobian: jax.Array
 
     def hydrodynamic(self, qdd: jax.Array) -> jax.Array:
-        """(6,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
+        """(n,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""
         return self.buoyancy + self.drag + matvec(self.added_mass, qdd) + self.added_mass_velocity
 
     def joint_torque(self, force: jax.Array) -> jax.Array:
-        """(6,) Jᵀ `force`: the joint torques of a (3,) force at the end effector."""
+        """(n,) Jᵀ `force`: the joint torques of a (3,) force at the end effector."""
         j = self.jacobian
         return j[0] * force[0] + j[1] * force[1] + j[2] * force[2]
 
@@ -72,12 +72,12 @@ def acceleration(
 
     Args:
         terms: `PlantTerms` at (q, q̇).
-        tau: (6,) joint torques, N m.
-        tau_d: (6,) disturbance torque on the left of Eq. (1); default zero.
+        tau: (n,) joint torques, N m.
+        tau_d: (n,) disturbance torque on the left of Eq. (1); default zero.
         f_ext: (3,) external force at the end effector, base frame, N; default zero.
 
     Returns:
-        (6,) q̈.
+        (n,) q̈.
     """
     with jax.named_scope("solve_acceleration"):
         rhs = tau - terms.coriolis - terms.gravity - terms.buoyancy - terms.drag
@@ -90,7 +90,7 @@ def acceleration(
 
 
 def forward_dynamics_of(plant_terms: Callable, doc: str) -> Callable:
-    """forward_dynamics(arm, q, qd, tau, tau_d=None, f_ext=None) -> (6,) q̈ of Eq. (1)
+    """forward_dynamics(arm, q, qd, tau, tau_d=None, f_ext=None) -> (n,) q̈ of Eq. (1)
     from a plant's `plant_terms(arm, q, qd)`: the one contract both plants share."""
 
     def forward_dynamics(arm, q, qd, tau, tau_d=None, f_ext=None) -> jax.Array:

@@ -1,12 +1,18 @@
-"""URDF export: the same links, inertias and cylinders the simulator uses."""
+"""URDF in and out: `to_urdf` writes the links, inertias and cylinders the simulator
+uses; `load_urdf` reads a serial chain of revolute joints into an `Arm`."""
 
 from __future__ import annotations
 
 import math
+import os
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
-from ._arm import NUM_JOINTS, Arm
+from ._arm import Arm, make_arm
 from ._bodies import cylinder_geometry, link_inertia
 
 PEDESTAL_DIAMETER = 0.4  # m, visual only: the pedestal is fixed to the base
@@ -43,8 +49,9 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
 
     Every link carries its inertial block (mass, centre of mass, full inertia
     tensor about it) and its cylinders as both collision and visual geometry,
-    exactly the cylinders the strip theory integrates over. Joint i's fixed
-    transform is the modified D-H RotX(α) TransX(a) TransZ(d); it turns about z.
+    exactly the cylinders the strip theory integrates over. Joint i's origin is
+    its placement (`Arm.joint_offset`, `Arm.joint_rotation`); it turns about z.
+    `load_urdf` reads the text back into the same arm.
 
     Args:
         arm: the arm (its concrete values are written).
@@ -53,10 +60,11 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
     Returns:
         URDF XML text.
     """
-    dh = np.asarray(arm.dh, dtype=float)
     inertia = link_inertia(arm)
     mass, com, tensor = (np.asarray(x, dtype=float) for x in inertia)
-    if not (np.all(np.isfinite(mass)) and np.all(mass > 0) and np.all(np.isfinite(tensor))):
+    # Given inertials may have massless links (frames); cylinders' links may not.
+    least = 0.0 if arm.has_inertials else np.finfo(float).tiny
+    if not (np.all(np.isfinite(mass)) and np.all(mass >= least) and np.all(np.isfinite(tensor))):
         raise ValueError(
             "the arm's link masses or inertias are not finite and positive (masses "
             f"{np.array2string(mass, precision=3)} kg): its link diameters or densities "
@@ -67,28 +75,35 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
     start = np.asarray(arm.cylinder_start, dtype=float)
     end = np.asarray(arm.cylinder_end, dtype=float)
     diameter = np.asarray(arm.cylinder_diameter, dtype=float)
-    pedestal = float(dh[0, 2])
-    lines = [
-        '<?xml version="1.0"?>',
-        f'<robot name="{name}">',
-        '  <link name="base">',
-        "    <visual>",
-        f"      {_origin((0, 0, pedestal / 2))}",
-        f'      <geometry><cylinder radius="{PEDESTAL_DIAMETER / 2}" length="{pedestal}"/>'
-        "</geometry>",
-        "    </visual>",
-        "  </link>",
-    ]
-    for i in range(NUM_JOINTS):
-        alpha, a, d = dh[i]
-        parent = "base" if i == 0 else f"link{i}"
+    offset = np.asarray(arm.joint_offset, dtype=float)
+    rotation = np.asarray(arm.joint_rotation, dtype=float)
+    pedestal = float(offset[0, 2])
+    lines = ['<?xml version="1.0"?>', f'<robot name="{name}">', '  <link name="base">']
+    if pedestal > 0:
         lines += [
-            f'  <joint name="joint{i + 1}" type="revolute">',
+            "    <visual>",
+            f"      {_origin((0, 0, pedestal / 2))}",
+            f'      <geometry><cylinder radius="{PEDESTAL_DIAMETER / 2}" length="{pedestal}"/>'
+            "</geometry>",
+            "    </visual>",
+        ]
+    lines.append("  </link>")
+    for i, joint in enumerate(arm.joint_names):
+        parent = "base" if i == 0 else f"link{i}"
+        lower, upper = arm.joint_limits[i]
+        kind = "continuous" if math.isinf(lower) and math.isinf(upper) else "revolute"
+        limit = (
+            f'    <limit lower="{lower:.17g}" upper="{upper:.17g}" effort="1e6" velocity="10"/>'
+            if kind == "revolute"
+            else '    <limit effort="1e6" velocity="10"/>'
+        )
+        lines += [
+            f'  <joint name="{joint}" type="{kind}">',
             f'    <parent link="{parent}"/>',
             f'    <child link="link{i + 1}"/>',
-            f"    {_origin((a, -d * math.sin(alpha), d * math.cos(alpha)), (alpha, 0, 0))}",
+            f"    {_origin(offset[i], _rpy(rotation[i]))}",
             '    <axis xyz="0 0 1"/>',
-            '    <limit lower="-6.2832" upper="6.2832" effort="1e6" velocity="10"/>',
+            limit,
             "  </joint>",
         ]
         t = tensor[i]
@@ -114,3 +129,340 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
         lines.append("  </link>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+class Cylinder(NamedTuple):
+    """A hydrodynamic body of a link: a solid cylinder, in the URDF link's own frame.
+
+    Attributes:
+        start, end: (3,) the axis end points, m.
+        diameter: m.
+    """
+
+    start: Sequence[float]
+    end: Sequence[float]
+    diameter: float
+
+
+class _Joint(NamedTuple):
+    name: str
+    kind: str
+    parent: str
+    child: str
+    origin: np.ndarray  # (4, 4) child frame (at zero angle) in the parent link's frame
+    axis: np.ndarray  # (3,) unit, in the joint frame
+    limits: tuple[float, float]
+
+
+def _rotation_rpy(rpy) -> np.ndarray:
+    """URDF's fixed-axis XYZ roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _numbers(element, attribute: str, count: int, default, where: str) -> np.ndarray:
+    text = None if element is None else element.get(attribute)
+    if text is None:
+        return np.asarray(default, dtype=float)
+    try:
+        values = np.array([float(x) for x in text.split()])
+    except ValueError:
+        values = np.array([])
+    if values.shape != (count,) or not np.all(np.isfinite(values)):
+        raise ValueError(f"URDF {where}: {attribute}={text!r} is not {count} finite numbers")
+    return values
+
+
+def _pose(element, where: str) -> np.ndarray:
+    """(4, 4) of an `<origin xyz rpy>` element (identity where absent)."""
+    pose = np.eye(4)
+    pose[:3, :3] = _rotation_rpy(_numbers(element, "rpy", 3, (0, 0, 0), where))
+    pose[:3, 3] = _numbers(element, "xyz", 3, (0, 0, 0), where)
+    return pose
+
+
+def _read_joint(element) -> _Joint:
+    name = element.get("name", "?")
+    where = f"joint {name!r}"
+    parent, child = element.find("parent"), element.find("child")
+    if parent is None or child is None or not parent.get("link") or not child.get("link"):
+        raise ValueError(f"URDF {where} lacks a parent or child link")
+    axis = _numbers(element.find("axis"), "xyz", 3, (1, 0, 0), where)  # URDF's default
+    kind = element.get("type", "")
+    if kind in ("revolute", "continuous") and np.linalg.norm(axis) == 0:
+        raise ValueError(f"URDF {where} has a zero axis")
+    limit = element.find("limit")
+    if kind == "revolute":
+        lower = _numbers(limit, "lower", 1, (0.0,), where)[0]
+        upper = _numbers(limit, "upper", 1, (0.0,), where)[0]
+        if limit is None or lower >= upper:
+            lower, upper = -math.inf, math.inf  # no usable limits: treat as continuous
+    else:
+        lower, upper = -math.inf, math.inf
+    return _Joint(
+        name,
+        kind,
+        parent.get("link"),
+        child.get("link"),
+        _pose(element.find("origin"), where),
+        axis / max(np.linalg.norm(axis), 1e-300),
+        (float(lower), float(upper)),
+    )
+
+
+class _Mass(NamedTuple):
+    mass: float
+    com: np.ndarray  # (3,)
+    inertia: np.ndarray  # (3, 3) about the com
+
+
+def _read_inertial(link, where: str) -> _Mass | None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    mass = _numbers(inertial.find("mass"), "value", 1, (math.nan,), where)[0]
+    if not (mass >= 0):
+        raise ValueError(f"URDF {where}: <inertial> has no non-negative <mass value>")
+    pose = _pose(inertial.find("origin"), where)
+    tensor_element = inertial.find("inertia")
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    xx, xy, xz, yy, yz, zz = (_numbers(tensor_element, n, 1, (0.0,), where)[0] for n in names)
+    local = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    rot = pose[:3, :3]
+    return _Mass(float(mass), pose[:3, 3], rot @ local @ rot.T)
+
+
+def _moved(body: _Mass, pose: np.ndarray) -> _Mass:
+    """`body` (in some frame F) in the frame where F sits at `pose`."""
+    rot = pose[:3, :3]
+    return _Mass(body.mass, rot @ body.com + pose[:3, 3], rot @ body.inertia @ rot.T)
+
+
+def _combined(bodies: list[_Mass]) -> _Mass:
+    """One body of several rigidly joined (same frame): parallel-axis theorem."""
+    mass = sum(b.mass for b in bodies)
+    if mass <= 0:
+        return _Mass(0.0, np.zeros(3), sum((b.inertia for b in bodies), np.zeros((3, 3))))
+    com = sum(b.mass * b.com for b in bodies) / mass
+    inertia = np.zeros((3, 3))
+    for b in bodies:
+        d = b.com - com
+        inertia += b.inertia + b.mass * (d @ d * np.eye(3) - np.outer(d, d))
+    return _Mass(mass, com, inertia)
+
+
+def _collision_cylinders(link) -> list[Cylinder]:
+    """The `<collision><cylinder>` bodies of a link, in its frame."""
+    found = []
+    for collision in link.findall("collision"):
+        shape = collision.find("geometry/cylinder")
+        if shape is None:
+            continue
+        where = f"link {link.get('name')!r} collision"
+        radius = _numbers(shape, "radius", 1, (math.nan,), where)[0]
+        length = _numbers(shape, "length", 1, (math.nan,), where)[0]
+        if not (radius > 0 and length > 0):
+            raise ValueError(f"URDF {where}: a cylinder needs a positive radius and length")
+        pose = _pose(collision.find("origin"), where)
+        half = 0.5 * length * pose[:3, 2]
+        found.append(Cylinder(pose[:3, 3] - half, pose[:3, 3] + half, 2 * radius))
+    return found
+
+
+def _chain(joints: dict[str, _Joint], links: set[str], base: str | None, tip: str | None):
+    """The joints from the base link to the tip link, in order."""
+    by_child = {j.child: j for j in joints.values()}
+    children: dict[str, list[str]] = {}
+    for j in joints.values():
+        children.setdefault(j.parent, []).append(j.child)
+    roots = sorted(link for link in links if link not in by_child)
+    if base is None:
+        if len(roots) != 1:
+            raise ValueError(f"URDF has {len(roots)} root links {roots}: name the base link")
+        base = roots[0]
+    if tip is None:
+        tip, link = base, base
+        while children.get(link):
+            if len(children[link]) > 1:
+                raise ValueError(
+                    f"URDF is a tree (link {link!r} has children {sorted(children[link])}): "
+                    "name the tip link"
+                )
+            link = tip = children[link][0]
+    for name, role in ((base, "base"), (tip, "tip")):
+        if name not in links:
+            raise ValueError(f"URDF has no link {name!r} (the {role} named)")
+    path, link = [], tip
+    while link != base:
+        if link not in by_child:
+            raise ValueError(f"URDF link {tip!r} does not hang from the base link {base!r}")
+        path.append(by_child[link])
+        link = by_child[link].parent
+    return base, tip, path[::-1]
+
+
+def _z_onto(axis: np.ndarray) -> np.ndarray:
+    """A rotation taking z onto `axis` (the identity for +z, exactly)."""
+    if np.allclose(axis, (0, 0, 1), rtol=0, atol=1e-15):
+        return np.eye(3)
+    if np.allclose(axis, (0, 0, -1), rtol=0, atol=1e-15):
+        return np.diag([1.0, -1.0, -1.0])
+    return _z_to(axis)
+
+
+def load_urdf(
+    source: str | os.PathLike,
+    *,
+    tip: str | None = None,
+    base: str | None = None,
+    cylinders: Mapping[str, Sequence[Cylinder]] | None = None,
+    hydrodynamics: bool = True,
+    dtype=None,
+    **water,
+) -> Arm:
+    """A serial arm from a URDF: the revolute chain from the base link to the tip link.
+
+    Each revolute or continuous joint on the path becomes a joint of the arm; a fixed
+    joint merges its child link into the moving link before it (into the base, before
+    the first joint: it does not move). Links off the path (a hand beyond the tip, a
+    finger) are left out. Masses and inertias come from `<inertial>`; the joint limits
+    are kept. Each arm frame is the URDF joint frame turned so that the joint axis is
+    its z axis (`Arm`'s convention), so link-frame coordinates differ from the URDF's
+    by that fixed rotation; `to_urdf` writes the arm back in its own frames.
+
+    The water sees solid cylinders: by default each link's `<collision><cylinder>`
+    elements, or those given in `cylinders` (in the URDF link's frame; an empty list:
+    no body). A link with no cylinder feels no water; the loader warns naming them.
+
+    Args:
+        source: a URDF file's path, or the URDF text itself.
+        tip: the last link of the chain; needed where the URDF branches.
+        base: the fixed base link; default the URDF's one root link.
+        cylinders: per URDF link name, its hydrodynamic bodies (overriding the
+            collision cylinders).
+        hydrodynamics: False for a dry arm: no bodies read, no warning.
+        dtype: float dtype of the arrays.
+        **water: `make_arm`'s scalars (fluid_density, drag_coefficient, ...).
+
+    Returns:
+        The arm.
+
+    Raises:
+        ValueError: one line naming the problem: a joint that is neither revolute,
+            continuous nor fixed on the chain, a tree without a named tip, a moving
+            link without `<inertial>`, an unknown link.
+    """
+    text = _urdf_text(source)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise ValueError(f"URDF is not valid XML: {err}") from None
+    if root.tag != "robot":
+        raise ValueError(f"URDF root element is <{root.tag}>, not <robot>")
+    link_elements = {link.get("name"): link for link in root.findall("link")}
+    joints = {}
+    for element in root.findall("joint"):
+        joint = _read_joint(element)
+        joints[joint.name] = joint
+    base, tip, path = _chain(joints, set(link_elements), base, tip)
+    overrides = dict(cylinders or {})
+    on_path = {base} | {j.child for j in path}
+    stray = sorted(set(overrides) - on_path)
+    if stray:
+        raise ValueError(f"cylinders given for links {stray}, not on the chain {base!r} -> {tip!r}")
+
+    # Walk the chain. `frame` is the current URDF link's pose in the current arm frame
+    # (the base's, then joint i's); fixed joints extend it, moving joints start anew.
+    offsets, rotations, names, limits = [], [], [], []
+    bodies: list[list[_Mass]] = []
+    cylinder_rows: list[tuple[int, np.ndarray, np.ndarray, float]] = []
+    no_water: list[str] = []
+    frame = np.eye(4)
+
+    def attach(link_name: str, moving: bool) -> None:
+        link = link_elements[link_name]
+        where = f"link {link_name!r}"
+        body = _read_inertial(link, where)
+        if moving and body is None:
+            raise ValueError(
+                f"URDF {where} (moved by joint {names[-1]!r}) has no <inertial>: "
+                "its mass and inertia are needed"
+            )
+        if not bodies:  # fixed to the base: it does not move
+            return
+        if body is not None:
+            bodies[-1].append(_moved(body, frame))
+        if not hydrodynamics:
+            return
+        found = overrides[link_name] if link_name in overrides else _collision_cylinders(link)
+        if not found and link_name not in overrides and body is not None and body.mass > 0:
+            no_water.append(link_name)
+        for c in found:
+            start = frame[:3, :3] @ np.asarray(c.start, float) + frame[:3, 3]
+            end = frame[:3, :3] @ np.asarray(c.end, float) + frame[:3, 3]
+            cylinder_rows.append((len(bodies) - 1, start, end, float(c.diameter)))
+
+    attach(base, moving=False)
+    for joint in path:
+        if joint.kind == "fixed":
+            frame = frame @ joint.origin
+            attach(joint.child, moving=False)
+            continue
+        if joint.kind not in ("revolute", "continuous"):
+            raise ValueError(
+                f"URDF joint {joint.name!r} on the chain is {joint.kind or 'untyped'}: "
+                "jaxarm simulates revolute (and continuous) joints only"
+            )
+        align = np.eye(4)
+        align[:3, :3] = _z_onto(joint.axis)
+        placement = frame @ joint.origin @ align
+        offsets.append(placement[:3, 3])
+        rotations.append(placement[:3, :3])
+        names.append(joint.name)
+        limits.append(joint.limits)
+        bodies.append([])
+        frame = np.linalg.inv(align)  # the URDF child link's frame in the new arm frame
+        attach(joint.child, moving=True)
+    if not names:
+        raise ValueError(f"URDF chain {base!r} -> {tip!r} has no revolute joint")
+    if no_water:
+        warnings.warn(
+            f"links {no_water} carry no cylinder: they feel no water (give them "
+            "`cylinders`, or load with hydrodynamics=False for a dry arm)",
+            UserWarning,
+            stacklevel=2,
+        )
+    masses = [_combined(group) for group in bodies]
+    k = len(cylinder_rows)
+    return make_arm(
+        joint_offset=np.stack(offsets),
+        joint_rotation=np.stack(rotations),
+        cylinder_start=np.array([c[1] for c in cylinder_rows]).reshape(k, 3),
+        cylinder_end=np.array([c[2] for c in cylinder_rows]).reshape(k, 3),
+        cylinder_diameter=np.array([c[3] for c in cylinder_rows]).reshape(k),
+        cylinder_link=[c[0] for c in cylinder_rows],
+        link_mass=np.array([m.mass for m in masses]),
+        link_com=np.stack([m.com for m in masses]),
+        link_inertia=np.stack([m.inertia for m in masses]),
+        joint_names=names,
+        joint_limits=limits,
+        dtype=dtype,
+        **water,
+    )
+
+
+def _urdf_text(source) -> str:
+    if isinstance(source, str) and source.lstrip().startswith("<"):
+        return source
+    path = os.fspath(source)
+    if not os.path.isfile(path):
+        raise ValueError(f"URDF file {path!r} does not exist")
+    with open(path, encoding="utf-8") as f:
+        return f.read()

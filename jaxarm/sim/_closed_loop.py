@@ -183,6 +183,21 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
     return LoopState(start.q, zeros, zeros, int_rate, zeros, net, zeros[0], zeros[:3])
 
 
+def check_joint_counts(arm: Arm, case: Case, reference: Reference, model_arm: Arm | None) -> None:
+    """Raises ValueError, before anything is traced, unless the plant, the controller's
+    arm, the case and the reference are all sized for the same number of joints."""
+    n = arm.num_joints
+    sizes = {
+        "the controller's arm": None if model_arm is None else model_arm.num_joints,
+        "the case's disturbance torque": case.disturbance.torque.shape[-1],
+        "the case's wavelet network": case.dilation0.shape[-2],
+        "the reference": reference.q.shape[-1],
+    }
+    wrong = [f"{name} has {k}" for name, k in sizes.items() if k is not None and k != n]
+    if wrong:
+        raise ValueError(f"the arm has {n} joints but {', '.join(wrong)}: size them for this arm")
+
+
 def simulate(
     arm: Arm,
     case: Case,
@@ -212,6 +227,7 @@ def simulate(
         `Rollout`.
     """
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
+    check_joint_counts(arm, case, reference, model_arm)
     check_reference_for(reference, config)
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
@@ -461,11 +477,12 @@ def simulate_batch(
         `Rollout` with a leading batch axis on every array.
     """
     check_dtypes(arm=arm, cases=cases, reference=reference, model_arm=model_arm)
+    check_joint_counts(arm, cases, reference, model_arm)
     check_reference_for(reference, config)  # here the settings are concrete
     batch = jax.tree.leaves(cases)[0].shape[0]
-    batch_arm = arm.dh.ndim == 3
-    if batch_arm and arm.dh.shape[0] != batch:
-        raise ValueError(f"{arm.dh.shape[0]} arms for {batch} cases")
+    batch_arm = len(arm.batch_shape) == 1
+    if batch_arm and arm.batch_shape[0] != batch:
+        raise ValueError(f"{arm.batch_shape[0]} arms for {batch} cases")
     check_records(config, batch)
     if progress is None:
         return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, None)

@@ -165,7 +165,7 @@ def batch_metrics(raw: dict, problem: TuneProblem, config: SimConfig):
     """Metrics of the problem's vmapped batch of variants under the tuned gains `raw`."""
     cases = problem.cases
     tuned = cases._replace(gains=raw_to_gains(raw, cases.gains, problem.gain_scale))
-    run = vmap_simulate(problem.arm.dh.ndim == 3)
+    run = vmap_simulate(len(problem.arm.batch_shape) == 1)
     return run(problem.arm, tuned, problem.reference, config, problem.model_arm, None).metrics
 
 
