@@ -84,6 +84,18 @@ def test_a_urdf_arm_matches_pinocchio_on_the_same_file(robot):
         assert relative_error(terms.mass[i], mass) < TOLERANCE, i
         assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
         assert relative_error(accel[i], pin.aba(model, data, q[i], qd[i], tau[i])) < TOLERANCE, i
+    # The end effector is the tip link's frame, as Pinocchio places it.
+    poses = jax.jit(jax.vmap(lambda q: ja.forward_kinematics(arm, q)))(q[:10])
+    jacobians = jax.jit(jax.vmap(lambda q: ja.geometric_jacobian(arm, q)))(q[:10])
+    tip_frame = model.getFrameId(tip)
+    for i in range(10):
+        pin.computeJointJacobians(model, data, q[i])
+        pin.updateFramePlacements(model, data)
+        np.testing.assert_allclose(poses[i], data.oMf[tip_frame].homogeneous, atol=1e-12)
+        frame_jacobian = pin.getFrameJacobian(
+            model, data, tip_frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        np.testing.assert_allclose(jacobians[i], frame_jacobian, atol=1e-12)
     # The water sees nothing on a dry arm.
     for field in ("added_mass", "buoyancy", "drag", "added_mass_velocity"):
         assert np.all(np.asarray(getattr(terms, field)) == 0), field
@@ -131,10 +143,17 @@ def test_the_recursive_plant_matches_the_oracle_in_water_on_urdf_arms(robot):
     assert np.abs(np.asarray(fast.drag)).max() > 0 and np.abs(np.asarray(fast.buoyancy)).max() > 0
 
 
-def test_the_paper_arm_round_trips_through_urdf():
+@pytest.mark.parametrize("tool", [False, True], ids=["paper", "with-a-tool"])
+def test_the_paper_arm_round_trips_through_urdf(tool):
     arm = ja.paper_arm(dtype=jnp.float64)
-    again = ja.load_urdf(ja.to_urdf(arm), dtype=jnp.float64)
+    if tool:
+        turn = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+        arm = arm.replace(tool_offset=np.array([0.1, -0.2, 0.3]), tool_rotation=turn)
+    text = ja.to_urdf(arm)
+    assert ("tool_joint" in text) == tool
+    again = ja.load_urdf(text, dtype=jnp.float64)
     assert again.num_joints == 6 and again.has_inertials and not arm.has_inertials
+    np.testing.assert_allclose(again.tool_rotation, arm.tool_rotation, atol=1e-15)
     q, qd, v = random_states(6, seed=3)
     before = jax.jit(jax.vmap(lambda q, qd, v: ja.plant_terms(arm, q, qd, v)))(q, qd, v)
     after = jax.jit(jax.vmap(lambda q, qd, v: ja.plant_terms(again, q, qd, v)))(q, qd, v)

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 
 from ..physics._arm import Arm
 from ..physics._bodies import link_inertia
-from ..physics._kinematics import end_effector_jacobian, link_frames
+from ..physics._kinematics import end_effector_jacobian, end_effector_pose, link_frames
 from ..physics._terms import PlantTerms, forward_dynamics_of
 from ._dynamics import com_jacobians, gravity_from_jacobians, mass_matrix_from_frames
 from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
@@ -53,7 +53,6 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             added_velocity = dma_qd @ qd - 0.5 * grads[2]
         else:
             added_velocity = _morison_velocity(arm, q, qd)
-        ee = frames[-1:, :3, 3]
         return PlantTerms(
             mass=mass,
             added_mass=added,
@@ -63,11 +62,11 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             gravity=gravity_from_jacobians(arm, inertia, com_jac),
             buoyancy=_buoyancy(arm, cyl),
             drag=_drag(arm, cyl, qd),
-            position=ee[0],
-            jacobian=end_effector_jacobian(frames)[:3],
+            position=end_effector_pose(arm, frames)[:3, 3],
+            jacobian=end_effector_jacobian(arm, frames)[:3],
         )
 
 
 forward_dynamics = forward_dynamics_of(
-    plant_terms, "(6,) q̈ of Eq. (1) from the oracle's terms; see `jaxarm.forward_dynamics`."
+    plant_terms, "(n,) q̈ of Eq. (1) from the oracle's terms; see `jaxarm.forward_dynamics`."
 )

@@ -53,6 +53,8 @@ class Arm:
         link_com: (n, 3) centres of mass in the link frames, m, or None (as link_mass).
         link_inertia: (n, 3, 3) inertia tensors about the centres of mass in the link
             frames, kg m^2, or None (as link_mass).
+        tool_offset: (3,) the end effector's origin in the last link's frame, m.
+        tool_rotation: (3, 3) the end effector's axes in the last link's frame.
         cylinder_link: static, (K,) index 0..n-1 of the link that carries each cylinder.
         quadrature_points: static, Gauss-Legendre points per cylinder for strip theory.
         added_mass_model: static, "lagrangian" (default) or "morison": how the
@@ -75,6 +77,8 @@ class Arm:
     link_mass: jax.Array | None
     link_com: jax.Array | None
     link_inertia: jax.Array | None
+    tool_offset: jax.Array
+    tool_rotation: jax.Array
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     quadrature_points: int = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
@@ -132,6 +136,8 @@ def make_arm(
     link_mass=None,
     link_com=None,
     link_inertia=None,
+    tool_offset=(0.0, 0.0, 0.0),
+    tool_rotation=None,
     quadrature_points: int = DEFAULT_QUADRATURE_POINTS,
     added_mass_model: str = "lagrangian",
     joint_names=None,
@@ -152,6 +158,8 @@ def make_arm(
             gravity: scalars, see `Arm`.
         link_mass, link_com, link_inertia: the links' mass properties, all three
             or none (default: the solid cylinders').
+        tool_offset, tool_rotation: the end effector's pose in the last link's frame
+            (default: its origin and axes).
         quadrature_points: Gauss-Legendre points per cylinder (>= 1).
         added_mass_model: "lagrangian" (energy-consistent, default) or "morison".
         joint_names: n names; default "joint1".."jointn".
@@ -182,6 +190,8 @@ def make_arm(
         drag_coefficient=(drag_coefficient, ()),
         added_mass_coefficient=(added_mass_coefficient, ()),
         gravity=(gravity, ()),
+        tool_offset=(tool_offset, (3,)),
+        tool_rotation=(np.eye(3) if tool_rotation is None else tool_rotation, (3, 3)),
     )
     inertials = dict(link_mass=(n,), link_com=(n, 3), link_inertia=(n, 3, 3))
     values = (link_mass, link_com, link_inertia)
@@ -191,7 +201,8 @@ def make_arm(
         raise ValueError(f"Arm: {', '.join(given)} given without {missing}: give all three or none")
     arrays.update({name: (value, inertials[name]) for name, value in given.items()})
     out = {name: _field(name, value, shape, dtype) for name, (value, shape) in arrays.items()}
-    _check_rotations(out["joint_rotation"])
+    _check_rotations(out["joint_rotation"], "joint_rotation of joints")
+    _check_rotations(out["tool_rotation"][None], "tool_rotation")  # one: no index named
     _check_cylinders(out["cylinder_start"], out["cylinder_end"], cylinder_link, n, bool(given))
     if given:
         _check_inertials(out["link_mass"], out["link_inertia"])
@@ -379,15 +390,17 @@ def _field(name: str, value, shape: tuple, dtype) -> jax.Array:
     return value
 
 
-def _check_rotations(rotation) -> None:
-    """Each placement's rotation is proper: RᵀR = 1 and det R = +1 (to 1e-6)."""
+def _check_rotations(rotation, what: str) -> None:
+    """Each rotation (..., 3, 3) is proper: RᵀR = 1 and det R = +1 (to 1e-6)."""
     if not _is_concrete(rotation):
         return
     r = np.asarray(rotation, dtype=float)
     error = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(axis=(-1, -2))
     bad = [i + 1 for i in np.flatnonzero((error > 1e-6) | (np.linalg.det(r) < 0))]
     if bad:
-        raise ValueError(f"Arm.joint_rotation of joints {bad} is not a proper rotation")
+        raise ValueError(
+            f"Arm.{what}{'' if what == 'tool_rotation' else f' {bad}'} is not a proper rotation"
+        )
 
 
 def _check_cylinders(start, end, cylinder_link: tuple[int, ...], n: int, inertials: bool) -> None:

@@ -45,8 +45,18 @@ def link_frames(arm: Arm, q: jax.Array) -> jax.Array:
         return jnp.stack(frames)
 
 
+def tool_pose(arm: Arm) -> jax.Array:
+    """(4, 4) the end effector's pose in the last link's frame."""
+    return pose_matrix(arm.tool_rotation, arm.tool_offset)
+
+
+def end_effector_pose(arm: Arm, frames: jax.Array) -> jax.Array:
+    """(4, 4) the end effector's pose in the base frame, from the link frames."""
+    return frames[-1] @ tool_pose(arm)
+
+
 def forward_kinematics(arm: Arm, q: jax.Array) -> jax.Array:
-    """End-effector pose (origin and axes of the last frame, n).
+    """End-effector pose (the tool's pose, `Arm.tool_offset`, in the last link's frame).
 
     Args:
         arm: the arm.
@@ -55,7 +65,7 @@ def forward_kinematics(arm: Arm, q: jax.Array) -> jax.Array:
     Returns:
         (4, 4) homogeneous transform in the base frame.
     """
-    return link_frames(arm, q)[-1]
+    return end_effector_pose(arm, link_frames(arm, q))
 
 
 def _chain_mask(n: int) -> np.ndarray:
@@ -89,21 +99,22 @@ def angular_jacobians(frames: jax.Array) -> jax.Array:
     return mask[:, None, :] * axes.T[None, :, :]
 
 
-def end_effector_jacobian(frames: jax.Array) -> jax.Array:
-    """(6, n) geometric Jacobian of frame n's origin from the link frames: rows 0-2
-    its linear velocity, rows 3-5 its angular velocity, both in the base frame."""
-    linear = point_jacobians(frames, frames[-1:, :3, 3], (frames.shape[0] - 1,))[0]
+def end_effector_jacobian(arm: Arm, frames: jax.Array) -> jax.Array:
+    """(6, n) geometric Jacobian of the end effector from the link frames: rows 0-2
+    its origin's linear velocity, rows 3-5 its angular velocity, both in the base frame."""
+    tip = end_effector_pose(arm, frames)[:3, 3]
+    linear = point_jacobians(frames, tip[None], (frames.shape[0] - 1,))[0]
     return jnp.concatenate([linear, angular_jacobians(frames)[-1]], axis=0)
 
 
 def position_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
-    """(3, n) Jacobian of the end-effector position (origin of frame n)."""
-    return end_effector_jacobian(link_frames(arm, q))[:3]
+    """(3, n) Jacobian of the end-effector position."""
+    return end_effector_jacobian(arm, link_frames(arm, q))[:3]
 
 
 def geometric_jacobian(arm: Arm, q: jax.Array) -> jax.Array:
     """(6, n) geometric Jacobian of the end effector (see `end_effector_jacobian`)."""
-    return end_effector_jacobian(link_frames(arm, q))
+    return end_effector_jacobian(arm, link_frames(arm, q))
 
 
 def jacobian_dot_qdot(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:
@@ -165,8 +176,8 @@ def inverse_kinematics(
 
     def newton(q, _):
         frames = link_frames(arm, q)
-        jac = end_effector_jacobian(frames)
-        err = pose_error(frames[-1], target_pose)
+        jac = end_effector_jacobian(arm, frames)
+        err = pose_error(end_effector_pose(arm, frames), target_pose)
         lhs = jac @ jac.T + damping**2 * jnp.eye(6, dtype=q.dtype)
         return q + jac.T @ jnp.linalg.solve(lhs, err), None
 

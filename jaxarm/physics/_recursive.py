@@ -264,7 +264,7 @@ def spatial_plant_terms(
     with jax.named_scope("plant_terms"):
         v = jnp.zeros_like(qd) if v is None else v
         sweep = _sweep(sp, q, qd, v)
-        tip = sweep.world_origin[-1]
+        tip = sweep.world_origin[-1] + matvec(sweep.world_rotation[-1], sp.tool_offset)
         axes = sweep.world_rotation[:, :, 2]  # (n, 3) joint axes in the base frame
         jacobian = cross(axes, tip - sweep.world_origin).T  # column j: z_j x (p - o_j)
         t = sweep.torques

@@ -60,6 +60,7 @@ class SpatialArm:
         lift: (n,) buoyancy ρ g V of each link's cylinders, N.
         lift_moment: (n, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
+        tool_offset: (3,) the end effector's origin in the last link's frame, m.
         cylinders: `Cylinders`.
         cylinder_link: static, as `Arm.cylinder_link`: the link of each cylinder.
         added_mass_model: static, as `Arm.added_mass_model`.
@@ -74,6 +75,7 @@ class SpatialArm:
     lift: jax.Array
     lift_moment: jax.Array
     gravity: jax.Array
+    tool_offset: jax.Array
     cylinders: Cylinders
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
@@ -136,6 +138,7 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift=onehot @ lift_k,
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
+            tool_offset=arm.tool_offset,
             cylinders=cylinders,
             cylinder_link=arm.cylinder_link,
             added_mass_model=arm.added_mass_model,

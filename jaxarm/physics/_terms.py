@@ -32,7 +32,7 @@ class PlantTerms(NamedTuple):
         buoyancy: (n,) buoyancy torque.
         drag: (n,) drag torque.
         position: (3,) end-effector position.
-        jacobian: (3, 6) end-effector position Jacobian.
+        jacobian: (3, n) end-effector position Jacobian.
     """
 
     mass: jax.Array

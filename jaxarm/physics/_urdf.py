@@ -127,6 +127,17 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
             for tag in ("collision", "visual"):
                 lines += [f"    <{tag}>", f"      {origin}", f"      {shape}", f"    </{tag}>"]
         lines.append("  </link>")
+    tool_offset = np.asarray(arm.tool_offset, dtype=float)
+    tool_rotation = np.asarray(arm.tool_rotation, dtype=float)
+    if np.any(tool_offset != 0) or np.any(tool_rotation != np.eye(3)):
+        lines += [
+            '  <joint name="tool_joint" type="fixed">',
+            f'    <parent link="link{arm.num_joints}"/>',
+            '    <child link="tool"/>',
+            f"    {_origin(tool_offset, _rpy(tool_rotation))}",
+            "  </joint>",
+            '  <link name="tool"/>',
+        ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
@@ -332,10 +343,12 @@ def load_urdf(
     Each revolute or continuous joint on the path becomes a joint of the arm; a fixed
     joint merges its child link into the moving link before it (into the base, before
     the first joint: it does not move). Links off the path (a hand beyond the tip, a
-    finger) are left out. Masses and inertias come from `<inertial>`; the joint limits
-    are kept. Each arm frame is the URDF joint frame turned so that the joint axis is
-    its z axis (`Arm`'s convention), so link-frame coordinates differ from the URDF's
-    by that fixed rotation; `to_urdf` writes the arm back in its own frames.
+    finger) are left out. The end effector is the tip link's origin and axes
+    (`Arm.tool_offset`, `Arm.tool_rotation`). Masses and inertias come from
+    `<inertial>`; the joint limits are kept. Each arm frame is the URDF joint frame
+    turned so that the joint axis is its z axis (`Arm`'s convention), so link-frame
+    coordinates differ from the URDF's by that fixed rotation; `to_urdf` writes the
+    arm back in its own frames.
 
     The water sees solid cylinders: by default each link's `<collision><cylinder>`
     elements, or those given in `cylinders` (in the URDF link's frame; an empty list:
@@ -451,6 +464,8 @@ def load_urdf(
         link_mass=np.array([m.mass for m in masses]),
         link_com=np.stack([m.com for m in masses]),
         link_inertia=np.stack([m.inertia for m in masses]),
+        tool_offset=frame[:3, 3],
+        tool_rotation=frame[:3, :3],
         joint_names=names,
         joint_limits=limits,
         dtype=dtype,
