@@ -15,6 +15,7 @@ import numpy as np
 from ..base._domain import EXPONENT, NON_NEGATIVE, POSITIVE
 from ..base._dtypes import float_dtype
 from ..base._enums import PidSurface, parse
+from ..physics._arm import PAPER_NUM_JOINTS
 
 NUM_WAVELETS = 5  # m in Section 4
 WAVELET_SEED = 0  # seed for a(0) ~ U[0, 1] (the paper draws it, seed not given)
@@ -70,7 +71,7 @@ class Disturbance(NamedTuple):
 
     Attributes:
         onset: () switch-on time, s.
-        torque: (6,) N m.
+        torque: (n,) N m.
         force: (3,) constant part of F_ext, N.
         force_amplitude: (3,) N.
         frequency: () rad/s.
@@ -101,7 +102,7 @@ class Case(NamedTuple):
         use_network: () 1 for the wavelet network of law (24), 0 for law (13).
         nominal: `Nominal` model scalings.
         disturbance: `Disturbance`.
-        dilation0: (6, m) â(0); translation0, weight0: () initial b̂, Ŵ entries.
+        dilation0: (n, m) â(0); translation0, weight0: () initial b̂, Ŵ entries.
         initial_offset: (3,) added to the initial end-effector position, m.
         literal_pid: () 1 to start ∫sig(θ̇_e)^α₂ at θ_e(0) instead of 0: with case 2's
             α₂ = 1 the surface's C₂ term is then C₂θ_e, Eq. (36) as printed, not
@@ -188,8 +189,8 @@ def check_gains(gains: Gains) -> None:
             raise ValueError(f"gain {name} must lie in {domain}{hint}; got {v}")
 
 
-def _draw_dilation(seed: int, dtype) -> jax.Array:
-    return jax.random.uniform(jax.random.key(seed), (6, NUM_WAVELETS), dtype=dtype)
+def _draw_dilation(seed: int, dtype, num_joints: int) -> jax.Array:
+    return jax.random.uniform(jax.random.key(seed), (num_joints, NUM_WAVELETS), dtype=dtype)
 
 
 def paper_case(
@@ -198,6 +199,7 @@ def paper_case(
     dtype=None,
     wavelet_seed: int = WAVELET_SEED,
     pid_surface: str = "integral",
+    num_joints: int = PAPER_NUM_JOINTS,
     **gain_overrides,
 ) -> Case:
     """Case 1-5 of Section 4.
@@ -218,6 +220,9 @@ def paper_case(
         dtype: float dtype.
         wavelet_seed: seed for â(0) ~ U[0, 1].
         pid_surface: case 2's reading, "integral" or "literal" (only for case 2).
+        num_joints: the arm's joint count. The paper's τ_d is for its six joints; on
+            any other arm it is zero (set `Case.disturbance.torque` for your own),
+            and â(0) is drawn for each joint.
         **gain_overrides: replace Table 2 gains (names of `Gains`).
 
     Returns:
@@ -228,14 +233,17 @@ def paper_case(
     pid_surface = parse(PidSurface, pid_surface, "pid_surface")
     if pid_surface == "literal" and number != 2:
         raise ValueError(f"pid_surface='literal' reads case 2's surface, not case {number}'s")
+    if isinstance(num_joints, bool) or not isinstance(num_joints, int) or num_joints < 1:
+        raise ValueError(f"num_joints must be a positive integer, got {num_joints!r}")
     dtype = float_dtype(dtype)
     arr = lambda x: jnp.asarray(x, dtype)
+    paper_size = num_joints == PAPER_NUM_JOINTS
     gains = dict(TABLE2)
     use_fs, use_network = 1.0, 1.0
     nominal = Nominal(arr(0.9), arr(0.9), arr(1.0), arr(1.0))
     disturbance = Disturbance(
         onset=arr(50.0),
-        torque=arr([20, 20, 20, 30, 30, 30]),
+        torque=arr([20, 20, 20, 30, 30, 30] if paper_size else [0] * num_joints),
         force=arr([0, 0, 0]),
         force_amplitude=arr([50, 30, 40]),
         frequency=arr(0.1),
@@ -246,7 +254,9 @@ def paper_case(
         use_network = 0.0
         nominal = Nominal(arr(1.0), arr(1.0), arr(1.0), arr(1.0))
         disturbance = disturbance._replace(
-            torque=arr([2, 2, 2, 4, 4, 4]), force=arr([40, 50, 0]), force_amplitude=arr([0, 0, 0])
+            torque=arr([2, 2, 2, 4, 4, 4] if paper_size else [0] * num_joints),
+            force=arr([40, 50, 0]),
+            force_amplitude=arr([0, 0, 0]),
         )
     elif number == 2:
         gains.update(alpha1=1.0, c3=0.0)  # linear PID surface
@@ -262,7 +272,7 @@ def paper_case(
         use_network=arr(use_network),
         nominal=nominal,
         disturbance=disturbance,
-        dilation0=_draw_dilation(wavelet_seed, dtype),
+        dilation0=_draw_dilation(wavelet_seed, dtype, num_joints),
         translation0=arr(0.2),
         weight0=arr(0.2),
         initial_offset=arr([0, 0, 0]),

@@ -26,12 +26,12 @@ class Surface(NamedTuple):
     """The sliding surface at one instant and what the law and the integrators need.
 
     Attributes:
-        s: (6,) sliding variable s = s_c + c₃ ∫ sig(s_c)^α₃.
-        qd_r: (6,) reference velocity θ̇_r = θ̇ - s.
-        qdd_r: (6,) reference acceleration θ̈_r.
-        d_error: (6,) sig(θ_e)^α₁, the integrand of `LoopState.int_error`.
-        d_rate: (6,) sig(θ̇_e)^α₂, the integrand of `LoopState.int_rate`.
-        d_surface: (6,) sig(s_c)^α₃, the integrand of `LoopState.int_surface`.
+        s: (n,) sliding variable s = s_c + c₃ ∫ sig(s_c)^α₃.
+        qd_r: (n,) reference velocity θ̇_r = θ̇ - s.
+        qdd_r: (n,) reference acceleration θ̈_r.
+        d_error: (n,) sig(θ_e)^α₁, the integrand of `LoopState.int_error`.
+        d_rate: (n,) sig(θ̇_e)^α₂, the integrand of `LoopState.int_rate`.
+        d_surface: (n,) sig(s_c)^α₃, the integrand of `LoopState.int_surface`.
     """
 
     s: jax.Array
@@ -50,8 +50,8 @@ def surface(case: Case, smoothing: Smoothing | None, state: LoopState, t, desire
         smoothing: None for the laws as printed; else sig(x)^α smoothed (tuning).
         state: the loop state.
         t: time, s.
-        desired: (θ_d, θ̇_d, θ̈_d), each (6,).
-        fs0: (6,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
+        desired: (θ_d, θ̇_d, θ̈_d), each (n,).
+        fs0: (n,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
 
     Returns:
         `Surface`.
@@ -73,7 +73,7 @@ def surface(case: Case, smoothing: Smoothing | None, state: LoopState, t, desire
 def control_torque(
     case: Case, smoothing: Smoothing | None, terms: PlantTerms, state: LoopState, sf: Surface
 ) -> jax.Array:
-    """(6,) τ of law (24); with use_network = 0, k_r = 0 and eps_r > 0 it is law (13).
+    """(n,) τ of law (24); with use_network = 0, k_r = 0 and eps_r > 0 it is law (13).
 
     Args:
         case: gains, switches and the nominal-model scalings.
@@ -119,7 +119,7 @@ def adaptive_rates(
             sigmoid edge for the dead zone's jump (tuning).
         terms: the controller's model terms (its Jacobian).
         state: the loop state.
-        s: (6,) the sliding variable.
+        s: (n,) the sliding variable.
     """
     g = case.gains
     if smoothing is None:

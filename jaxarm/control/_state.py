@@ -13,10 +13,10 @@ class LoopState(NamedTuple):
     """The evolving closed-loop state.
 
     Attributes:
-        q, qd: (6,) joint angles and velocities.
-        int_error: (6,) ∫ sig(θ_e)^α₁.
-        int_rate: (6,) ∫ sig(θ̇_e)^α₂ (from θ_e(0) in the literal reading of case 2).
-        int_surface: (6,) ∫ sig(s_c)^α₃.
+        q, qd: (n,) joint angles and velocities.
+        int_error: (n,) ∫ sig(θ_e)^α₁.
+        int_rate: (n,) ∫ sig(θ̇_e)^α₂ (from θ_e(0) in the literal reading of case 2).
+        int_surface: (n,) ∫ sig(s_c)^α₃.
         net: `Wavelet` estimates (Ŵ, â, b̂).
         delta: () δ̂_r.
         force: (3,) F̂.

@@ -74,7 +74,7 @@ def loop_dynamics(
         arm: the plant.
         case: controller, nominal model and disturbances.
         config: static settings.
-        fs0: (6,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
+        fs0: (n,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
         inputs: (t, (θ_d, θ̇_d, θ̈_d)), or (t, (θ_d, θ̇_d, θ̈_d), right): with `right`
             True the plant feels the disturbance's limit from the right at t (a fixed
             step's first stage: the step integrates the open interval after t, so a step
@@ -119,7 +119,7 @@ class Held(NamedTuple):
     """A sampled-data controller's outputs between two samples (`SimConfig.control_period`).
 
     Attributes:
-        tau: (6,) the torque, held.
+        tau: (n,) the torque, held.
         rates: `LoopState` derivative at the sample; its controller fields (the
             surface integrals, network, δ̂_r, F̂) are held, its q, q̇ fields unused.
         signals: the loop's `Signals` at the sample.
@@ -173,11 +173,11 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
         iterations=40,
     )
     zeros = zeros_like_carry(start.q)  # batched like q (see _carry)
-    m = case.dilation0.shape[1]
+    n, m = case.dilation0.shape
     net = Wavelet(
-        weight=jnp.full((m, 6), case.weight0, dtype),
+        weight=jnp.full((m, n), case.weight0, dtype),
         dilation=case.dilation0,
-        translation=jnp.full((6, m), case.translation0, dtype),
+        translation=jnp.full((n, m), case.translation0, dtype),
     )
     int_rate = zeros + case.literal_pid * (start.q - reference.q[0])  # + 0: never -0.0
     return LoopState(start.q, zeros, zeros, int_rate, zeros, net, zeros[0], zeros[:3])
@@ -260,7 +260,7 @@ def simulate(
             )
         return (next_state, acc, k, solver), record
 
-    acc0 = _metrics.start(zeros_like_carry(state0.q[0]))
+    acc0 = _metrics.start(zeros_like_carry(state0.q[0]), state0.q.shape[-1])
     with jax.named_scope("closed_loop_scan"):
         (last, acc, _, _), records = jax.lax.scan(outer, (state0, acc0, 0, solver0), rows)
     acc = _metrics.watch_speed(acc, last.qd)  # at the end: inside the scan it cost 45 %

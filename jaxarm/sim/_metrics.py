@@ -23,8 +23,8 @@ class Records(NamedTuple):
         desired: (R+1, 3) desired end-effector position, m.
         f_ext: (R+1, 3) external force F_ext, N.
         f_hat: (R+1, 3) its estimate F̂, N.
-        tau: (R+1, 6) joint torques, N m.
-        surface: (R+1, 6) sliding variable s.
+        tau: (R+1, n) joint torques, N m.
+        surface: (R+1, n) sliding variable s.
         delta: (R+1,) adapted robust gain δ̂_r.
     """
 
@@ -107,7 +107,7 @@ class Accumulator(NamedTuple):
             settle tolerance, s.
         peak_torque: largest |τ_i| (smoothed when tuning), N m.
         variation: Σ ‖τ_k - τ_{k-1}‖₁, N m.
-        last_tau: (6,) τ at the previous record, N m.
+        last_tau: (n,) τ at the previous record, N m.
         finite: bool, no NaN or inf so far.
         first: bool, no record yet (TV(τ) starts at the first record's τ).
         steps: evaluations of the loop dynamics so far.
@@ -130,13 +130,13 @@ class Accumulator(NamedTuple):
     max_speed: jax.Array
 
 
-def start(zero: jax.Array) -> Accumulator:
+def start(zero: jax.Array, num_joints: int) -> Accumulator:
     """The accumulator before the first record, batched like `zero`, a () zero
     (see `_carry`)."""
     true = jnp.isfinite(zero) | True  # True, batched like zero
     return Accumulator(
         jnp.zeros(3, zero.dtype) + zero, zero, zero, zero, zero, zero, zero,
-        jnp.zeros(6, zero.dtype) + zero, true, true, zero, ~true, zero,
+        jnp.zeros(num_joints, zero.dtype) + zero, true, true, zero, ~true, zero,
     )  # fmt: skip
 
 
@@ -160,7 +160,7 @@ def accumulate(
         t: () record time, s.
         error: (3,) p - p_d, m.
         force_error: (3,) F_ext - F̂, N.
-        tau: (6,) joint torques, N m.
+        tau: (n,) joint torques, N m.
     """
     norm = safe_sqrt(jnp.sum(error**2))
     after = t > onset
@@ -199,7 +199,7 @@ def count_steps(acc: Accumulator, steps, limit) -> Accumulator:
 
 
 def watch_speed(acc: Accumulator, qd) -> Accumulator:
-    """Adds the joint speeds (6,) q̇ (a NaN stays, and fails the bound)."""
+    """Adds the joint speeds (n,) q̇ (a NaN stays, and fails the bound)."""
     speed = jnp.abs(qd)
     fastest = acc.max_speed
     for joint in range(speed.shape[-1]):

@@ -168,9 +168,9 @@ class Desired(NamedTuple):
     Attributes:
         position: (T, 3) end-effector position, m.
         velocity: (T, 3) m/s.
-        q: (T, 6) joint angles from IK, rad.
-        qd: (T, 6) rad/s.
-        qdd: (T, 6) rad/s^2.
+        q: (T, n) joint angles from IK, rad.
+        qd: (T, n) rad/s.
+        qdd: (T, n) rad/s^2.
         residual: (T,) IK residual at each sample.
     """
 
@@ -199,6 +199,14 @@ def cartesian_reference(path: Path, times, horizon, law: str = "quintic"):
     return jax.vmap(one)(times)
 
 
+def _resolve(jac: jax.Array, twist: jax.Array) -> jax.Array:
+    """Joint rates for an end-effector twist: J⁻¹ twist on a 6-joint arm, the
+    minimum-norm Jᵀ (J Jᵀ)⁻¹ twist on a redundant one (more joints than six)."""
+    if jac.shape[-1] == jac.shape[-2]:
+        return jnp.linalg.solve(jac, twist)
+    return jac.T @ jnp.linalg.solve(jac @ jac.T, twist)
+
+
 @jax.jit
 def _joint_reference(arm, rotation, q_start, positions, velocities, accelerations):
     def solve(q_prev, x):
@@ -210,19 +218,28 @@ def _joint_reference(arm, rotation, q_start, positions, velocities, acceleration
     def rates(q, v, a):
         jac = geometric_jacobian(arm, q)
         twist = jnp.concatenate([v, jnp.zeros_like(v)])
-        qd = jnp.linalg.solve(jac, twist)
+        qd = _resolve(jac, twist)
         accel = jnp.concatenate([a, jnp.zeros_like(a)]) - jacobian_dot_qdot(arm, q, qd)
-        return qd, jnp.linalg.solve(jac, accel)
+        return qd, _resolve(jac, accel)
 
     qd, qdd = jax.vmap(rates)(ik.q, velocities, accelerations)
     return ik.q, qd, qdd, ik.residual
 
 
 def _guess(arm: Arm, q_guess) -> jax.Array:
-    """The IK start: `q_guess` (rad), or the notes' configuration."""
+    """The IK start: `q_guess` (rad); by default the notes' configuration on an arm of
+    the paper's six joints, zeros on any other."""
+    n = arm.num_joints
     if q_guess is None:
+        if n != len(PAPER_INITIAL_GUESS_DEG):
+            return jnp.zeros(n, arm.dtype)
         return jnp.radians(jnp.asarray(PAPER_INITIAL_GUESS_DEG, arm.dtype))
-    return jnp.asarray(q_guess, arm.dtype)
+    guess = jnp.asarray(q_guess, arm.dtype)
+    if guess.shape != (n,):
+        raise ValueError(
+            f"the IK start must have {n} joint angles, one per joint; got shape {guess.shape}"
+        )
+    return guess
 
 
 def desired_motion(
@@ -246,7 +263,7 @@ def desired_motion(
         times: (T,) increasing sample times, s.
         horizon: time at which the path ends, s.
         rotation: (3, 3) fixed desired end-effector orientation.
-        q_guess: (6,) IK start for the first sample.
+        q_guess: (n,) IK start for the first sample.
         law: time law, see `time_law`.
 
     Returns:
@@ -282,10 +299,10 @@ class Reference(NamedTuple):
     Attributes:
         time: (2N+1,) s.
         position: (2N+1, 3) desired end-effector position, m.
-        q, qd, qdd: (2N+1, 6) desired joint motion.
+        q, qd, qdd: (2N+1, n) desired joint motion.
         rotation: (3, 3) desired end-effector orientation.
         initial_position: (3,) initial end-effector position, m.
-        initial_guess: (6,) IK start for the initial configuration.
+        initial_guess: (n,) IK start for the initial configuration.
         made_for: (5,) what it was sampled for (`reference_stamp`): step, horizon,
             record interval, path duration (0: the horizon) and time law; `simulate`
             refuses a reference made for another `SimConfig`.
@@ -309,7 +326,7 @@ def make_reference(
     *,
     rotation=PAPER_ORIENTATION,
     initial_position=PAPER_INITIAL_POSITION,
-    initial_guess_deg=PAPER_INITIAL_GUESS_DEG,
+    initial_guess_deg=None,
     max_residual: float | None = None,
 ) -> Reference:
     """Samples the desired motion for `config` (IK along the path, once).
@@ -320,21 +337,27 @@ def make_reference(
         path: the path (default: the paper's ABCDEFGHI).
         rotation: (3, 3) desired orientation, held along the path.
         initial_position: (3,) initial end-effector position, m.
-        initial_guess_deg: (6,) IK start for the path's first point, degrees.
+        initial_guess_deg: (n,) IK start for the path's first point, degrees
+            (default: the notes' configuration on a 6-joint arm, zeros on others).
         max_residual: largest IK residual accepted (default: `ik_tolerance`).
 
     Returns:
         The `Reference`.
 
     Raises:
-        ValueError: if the path leaves the workspace (IK residual too large).
+        ValueError: if the path leaves the workspace (IK residual too large),
+            naming the first point out of reach.
     """
     path = paper_path(arm.dtype) if path is None else path
     check_dtypes(arm=arm, path=path)
     check_reference(config)
     n = 2 * config.num_records * config.substeps
     times = np.linspace(0.0, config.horizon, n + 1)
-    guess = np.radians(np.asarray(initial_guess_deg, float))
+    guess = (
+        np.asarray(_guess(arm, None), float)
+        if initial_guess_deg is None
+        else np.radians(np.asarray(initial_guess_deg, float))
+    )
     desired = desired_motion(
         arm,
         path,
@@ -347,11 +370,13 @@ def make_reference(
     if max_residual is None:
         max_residual = ik_tolerance(arm.dtype)
     residual = np.asarray(desired.residual)
-    worst = int(np.argmax(residual))
-    if not residual[worst] <= max_residual:
+    out_of_reach = np.flatnonzero(~(residual <= max_residual))
+    if out_of_reach.size:
+        first = int(out_of_reach[0])
         raise ValueError(
-            f"the path leaves the workspace: IK residual {residual[worst]:.3g} at t = "
-            f"{times[worst]:.2f} s, point {np.asarray(desired.position[worst]).round(4)} m"
+            f"the path leaves the workspace: IK residual {residual[first]:.3g} at t = "
+            f"{times[first]:.2f} s, point {np.asarray(desired.position[first]).round(4)} m "
+            f"(the first of {out_of_reach.size} samples out of reach)"
         )
     return Reference(
         time=jnp.asarray(times, arm.dtype),

@@ -1,0 +1,85 @@
+"""The closed loop on an arm that is not the paper's: the Franka Panda (7 joints) from
+example-robot-data's URDF, in water, on a path of its own."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from test_urdf_arms import PANDA, robot_file
+
+import jaxarm as ja
+
+pytest.importorskip("pinocchio")  # example-robot-data comes with the same test extra
+
+# A ready pose (elbow bent, tool down) and a path from it: 10 cm straight, then a
+# tangent quarter circle of 5 cm radius, in 3 s.
+READY = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+HORIZON = 3.0
+# K_r scaled to the arm: the paper's 30 N m s/rad acts on a smallest inertia of about
+# 0.13 kg m^2; the Panda's is 0.005, so K_r ≈ 30 × 0.005 / 0.13 ≈ 1 keeps K_r h / λ_min
+# where it is on the paper's arm.
+K_R = 1.0
+
+
+@pytest.fixture(scope="module")
+def panda_loop():
+    bodies = {
+        f"panda_link{i}": [ja.Cylinder((0, 0, -0.05), (0, 0, 0.05), 0.1)] for i in range(1, 8)
+    }
+    arm = ja.load_urdf(robot_file(PANDA[0]), tip=PANDA[1], cylinders=bodies, dtype=jnp.float64)
+    pose = np.asarray(ja.forward_kinematics(arm, jnp.asarray(READY)))
+    start, rotation = pose[:3, 3], pose[:3, :3]
+    corner = start + [0.1, 0.0, 0.0]
+    path = ja.make_path(
+        [("line", start, corner), ("arc", corner + [0, 0.05, 0], corner, (0, 0, 1), np.pi / 2)],
+        dtype=jnp.float64,
+    )
+    config = ja.SimConfig(horizon=HORIZON, path_duration=HORIZON, step=0.0025)
+    reference = ja.make_reference(
+        arm, config, path, rotation=rotation, initial_position=start,
+        initial_guess_deg=np.degrees(READY),
+    )  # fmt: skip
+    case = ja.paper_case(4, num_joints=7, dtype=jnp.float64, k_r=K_R)
+    # The paper's F_ext of 30-50 N is for its 10 m arm; this one meets only the water.
+    disturbance = case.disturbance._replace(force_amplitude=jnp.zeros(3))
+    # Ŵ(0) = 0.2 gives the paper's network a start-up torque of about 1 N m a joint, a
+    # small push on its arm and a large one on this: start it silent and let it adapt.
+    case = case._replace(disturbance=disturbance, weight0=jnp.asarray(0.0))
+
+    def run(k_r, drag_coefficient):
+        """The plant's drag varies; the controller's model keeps the nominal C_D."""
+        tuned = case._replace(gains=case.gains._replace(k_r=k_r))
+        plant = arm.replace(drag_coefficient=drag_coefficient)
+        return ja.simulate(plant, tuned, reference, config, model_arm=arm)
+
+    return arm, run
+
+
+def test_a_seven_joint_arm_tracks_its_own_path_across_plants(panda_loop):
+    arm, run = panda_loop
+    drag = jnp.asarray([0.0, 1.05, 3.0])
+    out = jax.jit(jax.vmap(run, in_axes=(None, 0)))(jnp.asarray(K_R), drag)
+    error = np.linalg.norm(np.asarray(out.records.position - out.records.desired), axis=-1)
+    assert not np.any(out.metrics.diverged) and not np.any(out.metrics.integration_limit)
+    # The tool starts on the path, so what is left is tracking: 0.25 mm is 0.25 % of the
+    # path's 10 cm line (the paper's E_t on its 22 m path is 7 mm, 0.03 %); measured
+    # 0.09-0.11 mm.
+    assert error.max() < 2.5e-4, error.max(axis=1)
+    # The plant's drag is felt: the error is least where the plant's C_D is the model's.
+    e_t = np.asarray(out.metrics.e_t)
+    assert e_t[1] < min(e_t[0], e_t[2]), e_t
+
+
+def test_the_loss_gradient_on_a_seven_joint_arm_matches_central_differences(panda_loop):
+    _, run = panda_loop
+    base = jnp.asarray([K_R, 1.05])  # a controller gain and a plant parameter
+    loss = lambda p: run(p[0], p[1]).metrics.e_t
+    gradient = np.asarray(jax.jit(jax.grad(loss))(base))
+    # Steps of 1e-5 (relative): a larger one (1e-4) meets the loop's non-smooth corners
+    # (the sig(x)^α terms near 0) and errs by 1 %; rounding stays below 1e-7 here.
+    step = 1e-5 * np.abs(np.asarray(base))
+    probes = jnp.asarray(np.concatenate([base + np.diag(step), base - np.diag(step)]))
+    losses = np.asarray(jax.jit(jax.vmap(loss))(probes))
+    central = (losses[:2] - losses[2:]) / (2 * step)
+    assert np.all(np.abs(gradient) > 0), gradient
+    np.testing.assert_allclose(gradient, central, rtol=1e-4)
