@@ -36,12 +36,15 @@ class CylinderJacobians(NamedTuple):
         slope: (K, 3, 6) change of the Jacobian from start to end of the axis.
         axis: (K, 3) unit axis direction.
         centre_z: (K,) height of the cylinder's centre, m.
+        start_z, span_z: (K,) height of the axis start, and end minus start, m.
     """
 
     start: jax.Array
     slope: jax.Array
     axis: jax.Array
     centre_z: jax.Array
+    start_z: jax.Array
+    span_z: jax.Array
 
 
 def cylinder_jacobians(arm: Arm, frames: jax.Array) -> CylinderJacobians:
@@ -61,6 +64,8 @@ def cylinder_jacobians(arm: Arm, frames: jax.Array) -> CylinderJacobians:
         slope=slope,
         axis=span / length[:, None],
         centre_z=start[:, 2] + 0.5 * span[:, 2],
+        start_z=start[:, 2],
+        span_z=span[:, 2],
     )
 
 
@@ -85,8 +90,9 @@ def _buoyancy(arm: Arm, cyl: CylinderJacobians) -> jax.Array:
     return -lift @ centre_jac
 
 
-def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array) -> jax.Array:
-    """Σ ∫ J(ξ)ᵀ ½ ρ C_D D |v_n| v_n L dξ by Gauss-Legendre on ξ."""
+def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False) -> jax.Array:
+    """Σ ∫ J(ξ)ᵀ ½ ρ C_D D |v_n| v_n L dξ by Gauss-Legendre on ξ, v_n the strip's
+    velocity relative to the water normal to the axis (`still`: ignoring any current)."""
     nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
     xi = jnp.asarray((nodes + 1) / 2, qd.dtype)  # (P,)
     w = jnp.asarray(weights / 2, qd.dtype)
@@ -95,6 +101,15 @@ def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array) -> jax.Array:
     va = va - jnp.sum(va * cyl.axis, -1, keepdims=True) * cyl.axis  # normal part
     vb = jnp.einsum("kij,j->ki", cyl.slope, qd)  # already normal to the axis
     vn = va[:, None, :] + xi[None, :, None] * vb[:, None, :]  # (K, P, 3)
+    current = arm.current_velocity
+    if current is not None and not still:
+        z = cyl.start_z[:, None] + xi[None, :] * cyl.span_z[:, None]  # (K, P)
+        factor = jnp.ones_like(z)
+        if arm.current_profile is not None:
+            knots = np.asarray(arm.current_profile)
+            factor = jnp.interp(z, knots[:, 0], knots[:, 1])
+        water = current[None, :] - (cyl.axis @ current)[:, None] * cyl.axis  # normal part
+        vn = vn - factor[..., None] * water[:, None, :]
     coef = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter * geo.length
     force = (
         coef[:, None, None]

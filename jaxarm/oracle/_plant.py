@@ -64,6 +64,7 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             drag=_drag(arm, cyl, qd),
             position=end_effector_pose(arm, frames)[:3, 3],
             jacobian=end_effector_jacobian(arm, frames)[:3],
+            still_drag=None if arm.current_speed is None else _drag(arm, cyl, qd, still=True),
         )
 
 

@@ -55,6 +55,10 @@ class Arm:
             frames, kg m^2, or None (as link_mass).
         tool_offset: (3,) the end effector's origin in the last link's frame, m.
         tool_rotation: (3, 3) the end effector's axes in the last link's frame.
+        current_speed: () speed of a horizontal water current, m/s, or None: still
+            water (no current modelled; a zero speed is a current of speed zero).
+        current_heading: () its direction in the base frame's x-y plane, from x
+            towards y, rad (None exactly when current_speed is).
         cylinder_link: static, (K,) index 0..n-1 of the link that carries each cylinder.
         quadrature_points: static, Gauss-Legendre points per cylinder for strip theory.
         added_mass_model: static, "lagrangian" (default) or "morison": how the
@@ -62,6 +66,10 @@ class Arm:
         joint_names: static, n names (URDF's, or "joint1".."jointn").
         joint_limits: static, n (lower, upper) angle limits, rad (kept from a URDF
             and written back by `to_urdf`; the simulator does not enforce them).
+        current_profile: static, None for a current uniform in depth, or
+            ((z, factor), ...) with z increasing: the current at height z (base frame)
+            is factor(z) times the current, linear between the knots and constant
+            beyond them.
     """
 
     joint_offset: jax.Array
@@ -79,11 +87,16 @@ class Arm:
     link_inertia: jax.Array | None
     tool_offset: jax.Array
     tool_rotation: jax.Array
+    current_speed: jax.Array | None
+    current_heading: jax.Array | None
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     quadrature_points: int = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
     joint_names: tuple[str, ...] = dataclasses.field(metadata=dict(static=True))
     joint_limits: tuple[tuple[float, float], ...] = dataclasses.field(metadata=dict(static=True))
+    current_profile: tuple[tuple[float, float], ...] | None = dataclasses.field(
+        metadata=dict(static=True)
+    )
 
     @property
     def dtype(self) -> jnp.dtype:
@@ -98,6 +111,16 @@ class Arm:
     def batch_shape(self) -> tuple[int, ...]:
         """Leading axes of a stacked batch of arms; () for one arm."""
         return tuple(self.joint_offset.shape[:-2])
+
+    @property
+    def current_velocity(self) -> jax.Array | None:
+        """(3,) the current's velocity in the base frame (at a profile factor of 1), or
+        None in still water."""
+        if self.current_speed is None:
+            return None
+        h = self.current_heading
+        zero = jnp.zeros_like(h)
+        return self.current_speed * jnp.stack([jnp.cos(h), jnp.sin(h), zero])
 
     @property
     def has_inertials(self) -> bool:
@@ -138,6 +161,9 @@ def make_arm(
     link_inertia=None,
     tool_offset=(0.0, 0.0, 0.0),
     tool_rotation=None,
+    current_speed=None,
+    current_heading=None,
+    current_profile=None,
     quadrature_points: int = DEFAULT_QUADRATURE_POINTS,
     added_mass_model: str = "lagrangian",
     joint_names=None,
@@ -160,6 +186,9 @@ def make_arm(
             or none (default: the solid cylinders').
         tool_offset, tool_rotation: the end effector's pose in the last link's frame
             (default: its origin and axes).
+        current_speed, current_heading, current_profile: a horizontal current (see
+            `Arm`); default still water. A heading alone is refused; a speed alone
+            flows along x.
         quadrature_points: Gauss-Legendre points per cylinder (>= 1).
         added_mass_model: "lagrangian" (energy-consistent, default) or "morison".
         joint_names: n names; default "joint1".."jointn".
@@ -200,6 +229,11 @@ def make_arm(
         missing = ", ".join(sorted(set(inertials) - set(given)))
         raise ValueError(f"Arm: {', '.join(given)} given without {missing}: give all three or none")
     arrays.update({name: (value, inertials[name]) for name, value in given.items()})
+    if current_speed is None and current_heading is not None:
+        raise ValueError("Arm.current_heading given without current_speed")
+    if current_speed is not None:
+        heading = 0.0 if current_heading is None else current_heading
+        arrays.update(current_speed=(current_speed, ()), current_heading=(heading, ()))
     out = {name: _field(name, value, shape, dtype) for name, (value, shape) in arrays.items()}
     _check_rotations(out["joint_rotation"], "joint_rotation of joints")
     _check_rotations(out["tool_rotation"][None], "tool_rotation")  # one: no index named
@@ -209,13 +243,15 @@ def make_arm(
     if int(quadrature_points) < 1:
         raise ValueError(f"Arm.quadrature_points must be >= 1, got {quadrature_points}")
     added_mass_model = parse(AddedMassModel, added_mass_model, "Arm.added_mass_model")
+    currents = ("current_speed", "current_heading")
     return Arm(
-        **{name: out.get(name) for name in (*arrays, *inertials)},
+        **{name: out.get(name) for name in dict.fromkeys((*arrays, *inertials, *currents))},
         cylinder_link=cylinder_link,
         quadrature_points=int(quadrature_points),
         added_mass_model=added_mass_model,
         joint_names=_joint_names(joint_names, n),
         joint_limits=_joint_limits(joint_limits, n),
+        current_profile=_current_profile(current_profile),
     )
 
 
@@ -354,6 +390,24 @@ def _joint_limits(limits, n: int) -> tuple[tuple[float, float], ...]:
     return tuple((float(lo), float(hi)) for lo, hi in pairs)
 
 
+def _current_profile(profile) -> tuple[tuple[float, float], ...] | None:
+    if profile is None:
+        return None
+    knots = np.asarray(profile, dtype=float)
+    if (
+        knots.ndim != 2
+        or knots.shape[1] != 2
+        or len(knots) < 1
+        or not np.all(np.isfinite(knots))
+        or np.any(np.diff(knots[:, 0]) <= 0)
+    ):
+        raise ValueError(
+            "Arm.current_profile must be (z, factor) pairs of finite numbers with z "
+            f"increasing, got {profile!r}"
+        )
+    return tuple((float(z), float(f)) for z, f in knots)
+
+
 def _link_indices(cylinder_link, n: int) -> tuple[int, ...]:
     """The cylinders' link indices as ints, or ValueError."""
     links = np.asarray(cylinder_link).ravel()
@@ -367,7 +421,13 @@ def _link_indices(cylinder_link, n: int) -> tuple[int, ...]:
 
 
 _POSITIVE_FIELDS = ("cylinder_diameter", "link_density", "fluid_density")
-_NON_NEGATIVE_FIELDS = ("drag_coefficient", "added_mass_coefficient", "gravity", "link_mass")
+_NON_NEGATIVE_FIELDS = (
+    "drag_coefficient",
+    "added_mass_coefficient",
+    "gravity",
+    "link_mass",
+    "current_speed",
+)
 
 
 def _field(name: str, value, shape: tuple, dtype) -> jax.Array:

@@ -53,6 +53,7 @@ from .spatial import (
     force_cross,
     matmul,
     matvec,
+    matvec_t,
     motion_cross,
     parts,
     rigid_to_parent,
@@ -79,13 +80,17 @@ def _per_link(x: jax.Array, n: int, links: tuple[int, ...]) -> jax.Array:
     return jnp.stack([zero if row is None else row for row in sums])
 
 
-def _drag_wrench(cyl: Cylinders, links, w, v):
+def _drag_wrench(cyl: Cylinders, links, w, v, current=None):
     """(n, f), (n, 3) each, of ½ρC_D D|v_n|v_n at each link's Gauss points, about the
     link origin; w, v: (n, 3) link twists; links: each cylinder's link (static).
 
     Along a cylinder the normal velocity is affine, v_n(ξ) = P(v + ω x start) + ξ ω x span
     (ω x span is already normal to the axis), and the moment of the point forces is
     start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
+
+    current: None (still water), or (c, factor): c (n, 3) the current in each link's
+    frame and factor None (uniform) or (K, P) its depth factor at each Gauss point;
+    the drag is then on the velocity relative to the water, v_n - P c factor.
     """
     n = w.shape[0]
     w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
@@ -94,6 +99,11 @@ def _drag_wrench(cyl: Cylinders, links, w, v):
     slope = cross(w, cyl.span)
     xi = cyl.nodes[:, None]  # (P, 1)
     vn = vn0[..., None, :] + xi * slope[..., None, :]  # (K, P, 3)
+    if current is not None:
+        water, factor = current
+        water = _per_cylinder(water, links)
+        water = (water - dot(water, cyl.axis)[..., None] * cyl.axis)[..., None, :]
+        vn = vn - (water if factor is None else factor[..., None] * water)
     force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
     total = add_up(force, -2)  # (K, 3)
     first = add_up(xi * force, -2)  # Σ ξ_i f_i
@@ -174,7 +184,8 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     with jax.named_scope("link_wrenches"):  # every link at once, (n, ...) arrays
         swap = lambda x: jnp.swapaxes(x, 0, 1)  # (n, 2, 3) -> (2, n, 3)
         up = world_r[:, 2, :]  # world z in each link frame
-        wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv))
+        water = _water(sp, world_r, world_o)
+        wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv), water)
 
     # Joint i's unit twist about the base origin, (z_i, o_i x z_i), in the base frame.
     axes = world_r[:, :, 2]  # (n, 3)
@@ -220,8 +231,27 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     return _Sweep(world_r, world_o, torques, mass)
 
 
-def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
-    """(n, f), each (6 channels, n links, 3), in the link frames; channels as `_CHANNELS`.
+def _water(sp: SpatialArm, world_r, world_o):
+    """The current as `_drag_wrench` takes it, or None in still water."""
+    if sp.current is None:
+        return None
+    water = matvec_t(world_r, sp.current)  # (n, 3): in each link's frame
+    if sp.current_profile is None:
+        return water, None
+    links = sp.cylinder_link
+    cyl = sp.cylinders
+    up = _per_cylinder(world_r[:, 2, :], links)  # (K, 3)
+    height = _per_cylinder(world_o[:, 2], links)  # (K,)
+    z = (height + dot(up, cyl.start))[:, None] + cyl.nodes * dot(up, cyl.span)[:, None]
+    knots = np.asarray(sp.current_profile)
+    factor = jnp.interp(z, jnp.asarray(knots[:, 0], z.dtype), jnp.asarray(knots[:, 1], z.dtype))
+    return water, factor
+
+
+def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
+    """(n, f), each (channels, n links, 3), in the link frames; channels as `_CHANNELS`,
+    and a seventh, the drag in still water, when the arm is in a current (`water`, as
+    `_drag_wrench` takes it).
 
     up: (n, 3) world z in each link's frame; tw, tv, bw, bv: (2, n, 3) the twists and
     bias accelerations of the channels q̇ and v.
@@ -250,10 +280,14 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv):
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
         buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
-        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
+        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel, water)
+        if water is not None:
+            still = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
     g = sp.gravity
     gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
     channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
+    if water is not None:
+        channels += (still,)
     return jnp.stack([c[0] for c in channels]), jnp.stack([c[1] for c in channels])
 
 
@@ -279,6 +313,7 @@ def spatial_plant_terms(
             drag=t[5],
             position=tip,
             jacobian=jacobian,
+            still_drag=t[6] if sp.current is not None else None,
         )
 
 

@@ -61,9 +61,11 @@ class SpatialArm:
         lift_moment: (n, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
         tool_offset: (3,) the end effector's origin in the last link's frame, m.
+        current: (3,) the water current's velocity in the base frame, m/s, or None.
         cylinders: `Cylinders`.
         cylinder_link: static, as `Arm.cylinder_link`: the link of each cylinder.
         added_mass_model: static, as `Arm.added_mass_model`.
+        current_profile: static, as `Arm.current_profile`.
     """
 
     rotation: jax.Array
@@ -76,9 +78,13 @@ class SpatialArm:
     lift_moment: jax.Array
     gravity: jax.Array
     tool_offset: jax.Array
+    current: jax.Array | None
     cylinders: Cylinders
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
+    current_profile: tuple[tuple[float, float], ...] | None = dataclasses.field(
+        metadata=dict(static=True)
+    )
 
 
 jax.tree_util.register_dataclass(SpatialArm)  # static: the fields marked so
@@ -139,7 +145,9 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
             tool_offset=arm.tool_offset,
+            current=arm.current_velocity,
             cylinders=cylinders,
             cylinder_link=arm.cylinder_link,
             added_mass_model=arm.added_mass_model,
+            current_profile=arm.current_profile,
         )

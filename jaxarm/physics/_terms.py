@@ -33,6 +33,8 @@ class PlantTerms(NamedTuple):
         drag: (n,) drag torque.
         position: (3,) end-effector position.
         jacobian: (3, n) end-effector position Jacobian.
+        still_drag: (n,) the drag torque the arm's motion meets in still water, for a
+            controller that does not know the current; None where there is none.
     """
 
     mass: jax.Array
@@ -45,6 +47,13 @@ class PlantTerms(NamedTuple):
     drag: jax.Array
     position: jax.Array
     jacobian: jax.Array
+    still_drag: jax.Array | None = None
+
+    def still_water(self) -> PlantTerms:
+        """The terms as a controller that does not know the current sees them."""
+        if self.still_drag is None:
+            return self
+        return self._replace(drag=self.still_drag, still_drag=None)
 
     def hydrodynamic(self, qdd: jax.Array) -> jax.Array:
         """(n,) τ_h(q, q̇, q̈) with q̈ = `qdd`."""

@@ -81,7 +81,8 @@ def loop_dynamics(
             that starts on the onset feels it switched on); the signals keep the value at
             t itself.
         state: `LoopState`.
-        model_arm: the arm the controller's model is built on (default: the plant).
+        model_arm: the arm the controller's model is built on (default: the plant,
+            in still water).
     """
     plant, model = _plant_and_model(arm, model_arm, config)
     return _loop_dynamics(plant, model, case, config, fs0, inputs, state)
@@ -93,7 +94,8 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     with jax.named_scope("surface"):
         sf = surface(case, smoothing, state, t, desired, fs0)
     terms = plant(state.q, state.qd, sf.qd_r)
-    model_terms = terms if model is None else model(state.q, state.qd, sf.qd_r)
+    # Without an arm of its own, the controller models the plant in still water.
+    model_terms = terms.still_water() if model is None else model(state.q, state.qd, sf.qd_r)
     with jax.named_scope("control_law"):
         tau = control_torque(case, smoothing, model_terms, state, sf)
     tau_d, f_ext = case.disturbance.at(t)  # the signals keep the value at t itself
@@ -219,7 +221,8 @@ def simulate(
         case: the scenario.
         reference: from `make_reference` with the same `config`.
         config: static settings.
-        model_arm: the controller's arm, if it differs from the plant's.
+        model_arm: the controller's arm, if it differs from the plant's (default: the
+            plant, in still water).
         progress: from `jaxarm.progress_channel`: the simulated time is reported to
             it every `PROGRESS_EVERY` records (None: no reports).
 

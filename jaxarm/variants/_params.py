@@ -80,7 +80,20 @@ PARAMS: dict[str, Param] = {
     "added_mass_coefficient": _param("arm.added_mass_coefficient", "set", NON_NEGATIVE, "", "Morison C_M (plant only)"),
     "link_diameter": _param("arm.cylinder_diameter", "set", POSITIVE, "m", "diameter of every cylinder (plant only)"),
     "link_density": _param("arm.link_density", "set", POSITIVE, "kg/m^3", "density of the solid links: mass and inertia (plant only)"),
+    "current_speed": _param("arm.current_speed", "set", NON_NEGATIVE, "m/s", "speed of a horizontal current (plant only; the controller models still water)"),
+    "current_heading": _param("arm.current_heading", "set", REAL, "rad", "the current's direction, from base x towards y (plant only)"),
 }  # fmt: skip
+
+
+def in_a_current(arm: Arm, names) -> Arm:
+    """`arm`, given a current of speed zero (the same drag as still water, exactly) when
+    any of the parameters `names` sets the current, so that they have a field to set."""
+    sets_current = any(
+        target.startswith("arm.current_") for name in names for target in PARAMS[name].targets
+    )
+    if sets_current and arm.current_speed is None:
+        return arm.replace(current_speed=0.0, current_heading=0.0)
+    return arm
 
 
 def _steps(path: str) -> list[tuple[str, int | None]]:

@@ -15,7 +15,7 @@ from ..control._cases import Case, TunedGains, check_gains_reach, paper_cases
 from ..physics._arm import Arm, paper_arm
 from ._config import SweepConfig
 from ._distributions import grid_size, uniforms
-from ._params import PARAMS, apply, own_values
+from ._params import PARAMS, apply, in_a_current, own_values
 
 
 def sample_variants(config: SweepConfig, seed: int) -> dict[str, np.ndarray]:
@@ -130,7 +130,8 @@ def make_variants(
     check_gains_reach(gains, config.controllers)
     cases = paper_cases(config.controllers, gains, dtype=dtype)
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
-    return Variants(config, int(seed), samples, base, paper_arm(dtype=dtype), gains)
+    arm = in_a_current(paper_arm(dtype=dtype), config.params)
+    return Variants(config, int(seed), samples, base, arm, gains)
 
 
 def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
