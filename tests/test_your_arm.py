@@ -1,6 +1,8 @@
 """The closed loop on an arm that is not the paper's: the Franka Panda (7 joints) from
 example-robot-data's URDF, in water, on a path of its own."""
 
+import tomllib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -8,6 +10,7 @@ import pytest
 from test_urdf_arms import PANDA, robot_file
 
 import jaxarm as ja
+from jaxarm.variants._config import config_record
 
 pytest.importorskip("pinocchio")  # example-robot-data comes with the same test extra
 
@@ -83,3 +86,105 @@ def test_the_loss_gradient_on_a_seven_joint_arm_matches_central_differences(pand
     central = (losses[:2] - losses[2:]) / (2 * step)
     assert np.all(np.abs(gradient) > 0), gradient
     np.testing.assert_allclose(gradient, central, rtol=1e-4)
+
+
+SWEEP = """
+[sweep]
+controllers = [4]
+variants = 3
+chunk = 4
+
+[sim]
+horizon = 1.0
+path_duration = 3.0
+step = 0.0025
+divergence_bound = 0.05
+
+[arm]
+urdf = "{urdf}"
+tip = "panda_link8"
+cylinders = {{ {bodies} }}
+
+[path]
+segments = [
+  {{ line = {{ start = {start}, end = {corner} }} }},
+  {arc},
+]
+rotation = {rotation}
+initial_guess_deg = {guess}
+
+[params]
+current_speed = {{ dist = "uniform", low = 0.0, high = 1.5 }}
+k_r = {K_R}
+network_weight0 = 0.0
+force_scale = 0.0
+"""
+
+
+def sweep_text(arm) -> str:
+    pose = np.asarray(ja.forward_kinematics(arm, jnp.asarray(READY)))
+    start = pose[:3, 3]
+    corner, centre = start + [0.1, 0, 0], start + [0.1, 0.05, 0]
+    body = "[{ start = [0, 0, -0.05], end = [0, 0, 0.05], diameter = 0.1 }]"
+    vector = lambda v: "[" + ", ".join(f"{float(x):.17g}" for x in v) + "]"
+    return SWEEP.format(
+        urdf=robot_file(PANDA[0]), bodies=", ".join(f"panda_link{i} = {body}" for i in range(1, 8)),
+        start=vector(start), corner=vector(corner),
+        arc=f"{{ arc = {{ centre = {vector(centre)}, start = {vector(corner)}, "
+        "normal = [0, 0, 1], sweep = 1.5707963267948966 } }",
+        rotation="[" + ", ".join(vector(row) for row in pose[:3, :3]) + "]",
+        guess=vector(np.degrees(READY)), K_R=K_R,
+    )  # fmt: skip
+
+
+def test_a_sweep_config_names_an_arm_and_a_path_of_its_own(panda_loop, tmp_path):
+    """The sweep of a 7-joint arm in a drawn current, each run equal to the same run alone."""
+    arm, _ = panda_loop
+    text = sweep_text(arm)
+    config = ja.sweep.parse_sweep_config(tomllib.loads(text), str(tmp_path / "panda.toml"))
+    assert config.scene.arm().num_joints == 7
+    result = ja.sweep.run_sweep(config, str(tmp_path / "out"), seed=3, plots=False,
+                                progress=False)  # fmt: skip
+    assert result.complete and not np.any(result.table["diverged"])
+    speeds = np.asarray(result.table["current_speed"])
+    assert len(set(speeds.tolist())) == 3
+    # One of them alone: the plant in its current, the controller's model in still water.
+    sim = config.sim
+    reference = config.scene.reference(config.scene.arm(), sim)
+    case = ja.paper_case(4, num_joints=7, k_r=K_R)
+    case = case._replace(
+        weight0=jnp.asarray(0.0),
+        disturbance=case.disturbance._replace(force=jnp.zeros(3), force_amplitude=jnp.zeros(3)),
+    )
+    nominal = config.scene.arm().replace(current_speed=0.0, current_heading=0.0)
+    plant = nominal.replace(current_speed=float(speeds[1]))
+    alone = ja.simulate_jit(plant, case, reference, sim, nominal)
+    np.testing.assert_allclose(result.table["E_t"][1], alone.metrics.e_t, rtol=1e-9)
+    # The record names the arm file by content: another URDF is another sweep.
+    record = config_record(config)["scene"]
+    assert record["urdf_sha256"] == config.scene.urdf_sha256 and len(record["segments"]) == 2
+
+
+BAD_TABLES = [
+    ('tip = "panda_link8"', 'tip = "panda_finger"', "arm.urdf: URDF has no link 'panda_finger'"),
+    ("[path]", "[nopath]", "unknown key 'nopath'"),
+    ("sweep = 1.5707963267948966", "sweep = 0", "path.segments: path segment 1 has zero length"),
+    ("diameter = 0.1", "diameter = -0.1", r"panda_link1\[0\].diameter must be positive"),
+    ("rotation = [", "rotation = [[1, 0, 0], ", "path.rotation must be 3 rows"),
+    ("initial_guess_deg", "initial_guess", "unknown key path.'initial_guess'"),
+]
+
+
+@pytest.mark.parametrize("old, new, message", BAD_TABLES)
+def test_a_bad_arm_or_path_table_is_refused_naming_the_key(panda_loop, tmp_path, old, new, message):
+    text = sweep_text(panda_loop[0])
+    assert old in text
+    with pytest.raises(ValueError, match=message):
+        ja.sweep.parse_sweep_config(tomllib.loads(text.replace(old, new, 1)), "p.toml")
+
+
+def test_an_arm_without_a_path_is_refused(panda_loop):
+    text = sweep_text(panda_loop[0])
+    text = text[: text.index("[path]")] + text[text.index("[params]") :]
+    with pytest.raises(ValueError, match=r"needs a \[path\]"):
+        ja.sweep.parse_sweep_config(tomllib.loads(text), "p.toml")

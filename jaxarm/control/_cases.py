@@ -319,7 +319,12 @@ def gains_for(number: int, tuned: TunedGains | None) -> dict:
 
 
 def paper_cases(
-    numbers, tuned: TunedGains | None = None, *, dtype=None, wavelet_seed: int = WAVELET_SEED
+    numbers,
+    tuned: TunedGains | None = None,
+    *,
+    dtype=None,
+    wavelet_seed: int = WAVELET_SEED,
+    num_joints: int = PAPER_NUM_JOINTS,
 ) -> list[Case]:
     """The paper's cases `numbers`, the controller `tuned` is for with its tuned gains.
 
@@ -328,12 +333,15 @@ def paper_cases(
         tuned: gains tuned for one controller (None: Table 2 for all).
         dtype: float dtype.
         wavelet_seed: seed for â(0).
+        num_joints: the arm's joint count (see `paper_case`).
 
     Returns:
         One `Case` per number, in order.
     """
     return [
-        paper_case(c, dtype=dtype, wavelet_seed=wavelet_seed, **gains_for(c, tuned))
+        paper_case(
+            c, dtype=dtype, wavelet_seed=wavelet_seed, num_joints=num_joints, **gains_for(c, tuned)
+        )
         for c in numbers
     ]
 

@@ -16,7 +16,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import Metrics
-from ..sim._path import Reference, make_reference
+from ..sim._path import Reference
 from ..variants._variants import Variants, variant_batch
 from ._distributed import gather
 
@@ -159,7 +159,9 @@ class DivergenceCheck:
         if len(flagged) == 0:
             return metrics
         if self._reference is None:
-            self._reference = make_reference(self.variants.arm, self.variants.config.sim)
+            self._reference = self.variants.config.scene.reference(
+                self.variants.arm, self.variants.config.sim
+            )
         size = 1 << (len(flagged) - 1).bit_length()
         again = run_chunk(self.variants, np.asarray(rows)[flagged], self._reference,
                           size=size, **self.options)  # fmt: skip

@@ -44,7 +44,6 @@ from ..io._store import (
     write_table_csv,
 )
 from ..sim._closed_loop import simulate_batch
-from ..sim._path import make_reference
 from ..sim._progress import Progress
 from ..variants._config import SweepConfig, config_record
 from ..variants._variants import Variants, make_variants, variant_batch
@@ -157,7 +156,7 @@ def _run(variants, identity, done, out_dir, max_chunks, progress, plots, devices
         )
     computed = 0
     if todo_chunks:
-        reference = make_reference(variants.arm, config.sim)
+        reference = config.scene.reference(variants.arm, config.sim)
         bar = Progress(todo, f"sweep {config.name}", "variants", stream=stream)
         options = dict(devices=devices, compiler_options=compiler_options)
         confirm = DivergenceCheck(variants, **options)
@@ -240,7 +239,7 @@ def write_plots(variants: Variants, table: dict, out_dir: str) -> list[str]:
         rows = np.asarray(list(worst.values()))
         batch = variant_batch(variants, rows)
         sim = dataclasses.replace(config.sim, record=True)
-        reference = make_reference(variants.arm, config.sim)
+        reference = config.scene.reference(variants.arm, config.sim)
         records = simulate_batch(batch.arm, batch.cases, reference, sim, batch.model_arm).records
         runs = {
             f"case {c}, variant {row // len(config.controllers)}": jax.tree.map(

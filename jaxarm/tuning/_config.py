@@ -155,6 +155,11 @@ def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> 
     """`count` variants of the tuned controller, drawn from `tc.variants` with `seed`,
     on the paper's path sampled for `config`."""
     sweep = load_sweep_config(tc.variants)._replace(controllers=(tc.controller,), variants=count)
+    if not sweep.scene.is_paper:
+        raise ValueError(
+            f"{tc.variants}: tuning runs on the paper's arm and path; a variants config "
+            "with an [arm] or [path] of its own is for sweeps and worst-case searches"
+        )
     batch = variant_batch(make_variants(sweep, seed), np.arange(count))
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     reference = make_reference(paper_arm(), config)

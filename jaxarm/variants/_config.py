@@ -1,6 +1,7 @@
 """Sweep definitions: the TOML schema and its checks (the draws: `jaxarm._draws`).
 
-A sweep is a TOML file with three tables::
+A sweep is a TOML file with three tables (and optionally `[arm]` and `[path]`, see
+`jaxarm.variants._scene`)::
 
     [sweep]                      # what to run
     controllers = [1, 2, 3, 4]   # paper cases (1 to 5)
@@ -29,6 +30,7 @@ from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
 from ._distributions import KINDS, Distribution, grid_size
 from ._params import PARAMS
+from ._scene import Scene, parse_scene
 from ._validate import controllers as _controllers
 from ._validate import is_number as _is_number
 from ._validate import number as _number
@@ -70,6 +72,7 @@ class SweepConfig(NamedTuple):
         plots: write the PNG plots.
         sim: the `SimConfig` of every run (record=False).
         params: parameter name -> `Distribution`, in file order.
+        scene: the arm and path (`[arm]`, `[path]`; default the paper's).
     """
 
     name: str
@@ -79,6 +82,7 @@ class SweepConfig(NamedTuple):
     plots: bool
     sim: SimConfig
     params: dict[str, Distribution]
+    scene: Scene = Scene()
 
     @property
     def runs(self) -> int:
@@ -177,7 +181,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     Raises:
         ValueError: naming the first unknown key, bad distribution or impossible value.
     """
-    _unknown("", data, ("sweep", "sim", "params"))
+    _unknown("", data, ("sweep", "sim", "params", "arm", "path"))
     for table in data:
         if not isinstance(data[table], dict):
             raise ValueError(f"{table!r} must be a table, got {data[table]!r}")
@@ -216,7 +220,8 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     else:
         raise ValueError("sweep.variants is missing (it may be left out only for a grid)")
     check_sweep(variants, variants * len(controllers), len(params))
-    return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params)
+    scene = parse_scene(data, source)
+    return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params, scene)
 
 
 def load_sweep_config(path: str) -> SweepConfig:
@@ -248,7 +253,9 @@ def with_overrides(
 
 def config_record(config: SweepConfig) -> dict:
     """What decides the results (not name, chunk or plots), as plain JSON data."""
+    scene = config.scene.record()
     return dict(
+        **({} if scene is None else dict(scene=scene)),  # the paper's: as it always was
         controllers=list(config.controllers),
         variants=config.variants,
         sim={k: getattr(config.sim, k) for k in SIM_KEYS},

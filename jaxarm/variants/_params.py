@@ -74,6 +74,7 @@ PARAMS: dict[str, Param] = {
         for name in Gains._fields
         if name != "force_gain"
     },
+    "network_weight0": _param("weight0", "set", REAL, "", "every entry of the network's initial weights W-hat(0) (the paper's 0.2)"),
     "force_gain_scale": _param("gains.force_gain", "scale", POSITIVE, "", "K_F = scale x the case's K_F"),
     "fluid_density": _param("arm.fluid_density", "set", POSITIVE, "kg/m^3", "the water's density (plant only)"),
     "drag_coefficient": _param("arm.drag_coefficient", "set", NON_NEGATIVE, "", "Morison C_D (plant only)"),

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..base._dtypes import float_dtype
 from ..control._cases import Case, TunedGains, check_gains_reach, paper_cases
-from ..physics._arm import Arm, paper_arm
+from ..physics._arm import Arm
 from ._config import SweepConfig
 from ._distributions import grid_size, uniforms
 from ._params import PARAMS, apply, in_a_current, own_values
@@ -128,9 +128,9 @@ def make_variants(
     dtype = float_dtype(dtype)
     samples = sample_variants(config, seed)
     check_gains_reach(gains, config.controllers)
-    cases = paper_cases(config.controllers, gains, dtype=dtype)
+    arm = in_a_current(config.scene.arm(dtype), config.params)
+    cases = paper_cases(config.controllers, gains, dtype=dtype, num_joints=arm.num_joints)
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
-    arm = in_a_current(paper_arm(dtype=dtype), config.params)
     return Variants(config, int(seed), samples, base, arm, gains)
 
 

@@ -29,7 +29,6 @@ from ..base._enums import SearchMetric, parse
 from ..base._errors import InputError
 from ..io._store import write_npz
 from ..sim._closed_loop import SimConfig, vmap_simulate
-from ..sim._path import make_reference
 from ..variants._config import SweepConfig
 from ..variants._params import apply
 from ..variants._variants import make_variants, variant_batch
@@ -157,7 +156,7 @@ def search_problem(
             or an empty box, before anything compiles.
     """
     metric, box, sweep, variants, batch = _prepare(config, controller, metric, starts, seed)
-    reference = make_reference(variants.arm, sweep.sim)
+    reference = sweep.scene.reference(variants.arm, sweep.sim)
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
     drawn = np.stack([batch.values[n] for n in box.names], axis=1)
@@ -167,7 +166,7 @@ def search_problem(
     confirm, finer = None, sweep.sim.confirming()
     if finer is not None:
         printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
-        confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer)
+        confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer, sweep.scene)
     return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm)
 
 
@@ -243,13 +242,13 @@ def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, see
 class _Confirmation:
     """values -> `Metrics` as printed at the finer step; its reference made on first use."""
 
-    def __init__(self, printed, args, arm, sim):
-        self.printed, self.args, self.arm, self.sim = printed, args, arm, sim
+    def __init__(self, printed, args, arm, sim, scene):
+        self.printed, self.args, self.arm, self.sim, self.scene = printed, args, arm, sim, scene
         self.reference = None
 
     def __call__(self, values):
         if self.reference is None:
-            self.reference = make_reference(self.arm, self.sim)
+            self.reference = self.scene.reference(self.arm, self.sim)
         return self.printed(values, *self.args, self.reference)
 
 
