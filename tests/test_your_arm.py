@@ -1,6 +1,7 @@
 """The closed loop on an arm that is not the paper's: the Franka Panda (7 joints) from
 example-robot-data's URDF, in water, on a path of its own."""
 
+import pathlib
 import tomllib
 
 import jax
@@ -188,3 +189,19 @@ def test_an_arm_without_a_path_is_refused(panda_loop):
     text = text[: text.index("[path]")] + text[text.index("[params]") :]
     with pytest.raises(ValueError, match=r"needs a \[path\]"):
         ja.sweep.parse_sweep_config(tomllib.loads(text), "p.toml")
+
+
+def test_the_guides_sweep_config_reads_and_reaches_its_path(tmp_path):
+    """docs/your-arm.md's TOML, with the URDF where example-robot-data has it."""
+    guide = (pathlib.Path(__file__).parent.parent / "docs" / "your-arm.md").read_text()
+    text = guide.split("```toml\n")[1].split("```")[0]
+    text = text.replace('urdf = "panda.urdf"', f'urdf = "{robot_file(PANDA[0])}"')
+    text = (
+        "[sweep]\ncontrollers = [4]\nvariants = 2\n[sim]\nhorizon = 0.5\npath_duration = 3.0\n"
+        + text
+    )
+    config = ja.sweep.parse_sweep_config(tomllib.loads(text), str(tmp_path / "guide.toml"))
+    arm = config.scene.arm(jnp.float64)
+    reference = config.scene.reference(arm, config.sim)  # raises if the path is out of reach
+    np.testing.assert_allclose(reference.position[0], [0.35, 0.0, 0.55], atol=1e-12)
+    assert arm.cylinder_link == (3,)  # panda_link4 is the arm's fourth link
