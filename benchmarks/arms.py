@@ -11,7 +11,7 @@ paper's arm, float64: the plant's `forward_dynamics` at batch 1024 (µs per stat
 batches, RK4 at 0.01 s, metrics only) in variant-steps per second, the best of two runs.
 A tree that has `jaxarm.load_urdf` also runs Franka's Panda (7 joints, from
 example-robot-data's URDF, a cylinder per link) on a 10 cm path of its own under case 4's
-controller sized for it, at the same step.
+controller sized for it (the path in 3 s, as in tests/test_your_arm.py), at the same step.
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def measure(horizon: float, batches: list[int]) -> list[dict]:
         per_state = best_of(dynamics, arm, q, qd, tau) / 1024 * 1e6
         rows.append(dict(arm=name, what="forward_dynamics", batch=1024, value=per_state,
                          unit="µs per state"))  # fmt: skip
-        config = ja.SimConfig(horizon=horizon, path_duration=1000.0 if path is None else horizon,
+        config = ja.SimConfig(horizon=horizon, path_duration=1000.0 if path is None else 3.0,
                               record=False)  # fmt: skip
         reference = ja.make_reference(arm, config, path, **reference_options)
         for batch in batches:
@@ -136,6 +136,9 @@ def main() -> None:
                         faster = row["value"] > best[key]["value"] if key in best else True
                     if faster:
                         best[key] = {**row, "tree": name}
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # as in the workers: the line says so
     sys.path.insert(0, str(HERE))
     from _common import machine
 

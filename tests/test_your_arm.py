@@ -50,33 +50,36 @@ def panda_loop():
     # small push on its arm and a large one on this: start it silent and let it adapt.
     case = case._replace(disturbance=disturbance, weight0=jnp.asarray(0.0))
 
-    def run(k_r, drag_coefficient):
-        """The plant's drag varies; the controller's model keeps the nominal C_D."""
+    def run(k_r, current_speed):
+        """The plant in a current along x; the controller's model in still water."""
         tuned = case._replace(gains=case.gains._replace(k_r=k_r))
-        plant = arm.replace(drag_coefficient=drag_coefficient)
-        return ja.simulate(plant, tuned, reference, config, model_arm=arm)
+        plant = arm.replace(current_speed=current_speed, current_heading=0.0)
+        return ja.simulate(plant, tuned, reference, config)
 
     return arm, run
 
 
-def test_a_seven_joint_arm_tracks_its_own_path_across_plants(panda_loop):
+def test_a_seven_joint_arm_tracks_its_own_path_in_currents(panda_loop):
     arm, run = panda_loop
-    drag = jnp.asarray([0.0, 1.05, 3.0])
-    out = jax.jit(jax.vmap(run, in_axes=(None, 0)))(jnp.asarray(K_R), drag)
+    speeds = jnp.asarray([0.0, 0.25, 0.5])  # m/s
+    out = jax.jit(jax.vmap(run, in_axes=(None, 0)))(jnp.asarray(K_R), speeds)
     error = np.linalg.norm(np.asarray(out.records.position - out.records.desired), axis=-1)
     assert not np.any(out.metrics.diverged) and not np.any(out.metrics.integration_limit)
-    # The tool starts on the path, so what is left is tracking: 0.25 mm is 0.25 % of the
-    # path's 10 cm line (the paper's E_t on its 22 m path is 7 mm, 0.03 %); measured
-    # 0.09-0.11 mm.
-    assert error.max() < 2.5e-4, error.max(axis=1)
-    # The plant's drag is felt: the error is least where the plant's C_D is the model's.
+    # The tool starts on the path, so what is left is tracking. In still water: 0.25 mm,
+    # 0.25 % of the path's 10 cm line (the paper's E_t on its 22 m path is 7 mm, 0.03 %);
+    # measured 0.09 mm.
+    assert error[0].max() < 2.5e-4, error.max(axis=1)
+    # In a current its model does not know, the controller meets a drag of about 1 N m a
+    # joint with K_r = 1: it is rejected as the network adapts, within 1 cm at 0.5 m/s
+    # (measured 4 mm), and more current is more error.
+    assert error.max() < 1e-2, error.max(axis=1)
     e_t = np.asarray(out.metrics.e_t)
-    assert e_t[1] < min(e_t[0], e_t[2]), e_t
+    assert e_t[0] < e_t[1] < e_t[2], e_t
 
 
 def test_the_loss_gradient_on_a_seven_joint_arm_matches_central_differences(panda_loop):
     _, run = panda_loop
-    base = jnp.asarray([K_R, 1.05])  # a controller gain and a plant parameter
+    base = jnp.asarray([K_R, 0.5])  # a controller gain and the plant's current, m/s
     loss = lambda p: run(p[0], p[1]).metrics.e_t
     gradient = np.asarray(jax.jit(jax.grad(loss))(base))
     # Steps of 1e-5 (relative): a larger one (1e-4) meets the loop's non-smooth corners

@@ -123,6 +123,16 @@ def _numbers(x) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in flat)
 
 
+def _keyed(where: str, spec, keys) -> None:
+    """`spec` is a table of exactly `keys`, or ValueError naming `where`."""
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where} must be a table with {', '.join(keys)}, got {spec!r}")
+    unknown(f"{where}.", spec, keys)
+    missing = [k for k in keys if k not in spec]
+    if missing:
+        raise ValueError(f"{where} lacks {missing[0]!r}")
+
+
 def _cylinders(where: str, table) -> dict[str, tuple[Cylinder, ...]]:
     if not isinstance(table, dict):
         raise ValueError(f"{where} must be a table of link names, got {table!r}")
@@ -133,12 +143,7 @@ def _cylinders(where: str, table) -> dict[str, tuple[Cylinder, ...]]:
         rows = []
         for i, body in enumerate(bodies):
             at = f"{where}.{link}[{i}]"
-            if not isinstance(body, dict):
-                raise ValueError(f"{at} must be a table with start, end, diameter")
-            unknown(f"{at}.", body, _CYLINDER_KEYS)
-            missing = [k for k in _CYLINDER_KEYS if k not in body]
-            if missing:
-                raise ValueError(f"{at} lacks {missing[0]!r}")
+            _keyed(at, body, _CYLINDER_KEYS)
             diameter = _vector(f"{at}.diameter", [body["diameter"]], 1)[0]
             if diameter <= 0:
                 raise ValueError(f"{at}.diameter must be positive, got {diameter}")
@@ -155,12 +160,7 @@ def _segment(where: str, item) -> tuple:
         )
     kind, spec = next(iter(item.items()))
     keys = ("start", "end") if kind == "line" else ("centre", "start", "normal", "sweep")
-    if not isinstance(spec, dict):
-        raise ValueError(f"{where}.{kind} must be a table with {', '.join(keys)}")
-    unknown(f"{where}.{kind}.", spec, keys)
-    missing = [k for k in keys if k not in spec]
-    if missing:
-        raise ValueError(f"{where}.{kind} lacks {missing[0]!r}")
+    _keyed(f"{where}.{kind}", spec, keys)
     values = [
         _vector(
             f"{where}.{kind}.{k}", spec[k] if k != "sweep" else [spec[k]], 3 if k != "sweep" else 1
