@@ -208,3 +208,19 @@ def test_the_guides_sweep_config_reads_and_reaches_its_path(tmp_path):
     reference = config.scene.reference(arm, config.sim)  # raises if the path is out of reach
     np.testing.assert_allclose(reference.position[0], [0.35, 0.0, 0.55], atol=1e-12)
     assert arm.cylinder_link == (3,)  # panda_link4 is the arm's fourth link
+
+
+@pytest.mark.parametrize("command", ["sweep", "worst-case"])
+def test_the_cli_refuses_a_bad_arm_table_in_one_line(panda_loop, tmp_path, capsys, command):
+    from jaxarm.cli import main
+
+    text = sweep_text(panda_loop[0]).replace('tip = "panda_link8"', 'tip = "panda_leftfinger"')
+    config = tmp_path / "bad.toml"
+    config.write_text(text)
+    code = main([command, str(config), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"jaxarm {command}: error: "), err
+    assert "joint 'panda_finger_joint1' on the chain is prismatic" in err
+    assert not (tmp_path / "out").exists()
