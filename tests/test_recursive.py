@@ -47,6 +47,9 @@ def test_every_plant_term_matches_the_oracle(name):
     new = jax.jit(jax.vmap(lambda *x: ja.plant_terms(arm, *x)))(q, qd, v)
     old = jax.jit(jax.vmap(lambda *x: ja.oracle.plant_terms(arm, *x)))(q, qd, v)
     for field in ja.PlantTerms._fields:
+        if getattr(old, field) is None:  # still_drag: only in a current
+            assert getattr(new, field) is None, field
+            continue
         assert relative_error(getattr(new, field), getattr(old, field)) <= 1e-10, field
 
 
@@ -108,6 +111,8 @@ def test_recursive_plant_in_float32():
     )
     old = jax.jit(jax.vmap(lambda *x: ja.oracle.plant_terms(ja.paper_arm(), *x)))(q, qd, v)
     for field in ja.PlantTerms._fields:
+        if getattr(old, field) is None:  # still_drag: only in a current
+            continue
         assert getattr(new, field).dtype == jnp.float32
         assert relative_error(getattr(new, field), getattr(old, field)) <= 1e-5, field
 

@@ -505,7 +505,9 @@ def test_every_parameter_reaches_its_target_and_nothing_else(name):
         ja.variants.make_variants(parse("[sweep]\ncontrollers = [4]\nvariants = 1\n")), [0]
     )
     assert config.plant_varies == (param.side == "plant")
-    base_arm = jax.tree.map(lambda x: np.asarray(x)[None], ja.paper_arm())
+    # a current's parameters need a current to set: the nominal arm has one of speed zero
+    nominal = ja.variants._params.in_a_current(ja.paper_arm(), [name])
+    base_arm = jax.tree.map(lambda x: np.asarray(x)[None], nominal)
     before = dict(case=plain.cases, arm=base_arm)
     after = dict(case=batch.cases, arm=batch.arm if config.plant_varies else base_arm)
     touched = set()

@@ -139,6 +139,9 @@ def test_the_recursive_plant_matches_the_oracle_in_water_on_urdf_arms(robot):
         q[:20], qd[:20], v[:20]
     )
     for field in fast._fields:
+        if getattr(slow, field) is None:  # still_drag: only in a current
+            assert getattr(fast, field) is None, field
+            continue
         assert relative_error(getattr(fast, field), getattr(slow, field)) < 1e-10, field
     assert np.abs(np.asarray(fast.drag)).max() > 0 and np.abs(np.asarray(fast.buoyancy)).max() > 0
 
@@ -158,6 +161,9 @@ def test_the_paper_arm_round_trips_through_urdf(tool):
     before = jax.jit(jax.vmap(lambda q, qd, v: ja.plant_terms(arm, q, qd, v)))(q, qd, v)
     after = jax.jit(jax.vmap(lambda q, qd, v: ja.plant_terms(again, q, qd, v)))(q, qd, v)
     for field in before._fields:
+        if getattr(before, field) is None:  # still_drag: only in a current
+            assert getattr(after, field) is None, field
+            continue
         assert relative_error(getattr(after, field), getattr(before, field)) < 1e-13, field
 
 
