@@ -131,10 +131,9 @@ def main() -> None:
                 )  # fmt: skip
                 for row in json.loads(out.read_text()):
                     key = (name, row["arm"], row["what"], row["batch"])
-                    faster = row["value"] < best[key]["value"] if key in best else True
-                    if row["unit"] == "variant-steps/s":
-                        faster = row["value"] > best[key]["value"] if key in best else True
-                    if faster:
+                    # a rate is better higher, a time per state lower
+                    sign = 1 if row["unit"] == "variant-steps/s" else -1
+                    if key not in best or sign * (row["value"] - best[key]["value"]) > 0:
                         best[key] = {**row, "tree": name}
     import jax
 
