@@ -450,13 +450,19 @@ def _field(name: str, value, shape: tuple, dtype) -> jax.Array:
     return value
 
 
-def _check_rotations(rotation, what: str) -> None:
-    """Each rotation (..., 3, 3) is proper: RᵀR = 1 and det R = +1 (to 1e-6)."""
-    if not _is_concrete(rotation):
-        return
+def improper_rotations(rotation) -> list[int]:
+    """1-based indices of the (K, 3, 3) matrices that are not proper rotations:
+    RᵀR = 1 and det R = +1, to 1e-6."""
     r = np.asarray(rotation, dtype=float)
     error = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(axis=(-1, -2))
-    bad = [i + 1 for i in np.flatnonzero((error > 1e-6) | (np.linalg.det(r) < 0))]
+    return [int(i) + 1 for i in np.flatnonzero((error > 1e-6) | (np.linalg.det(r) < 0))]
+
+
+def _check_rotations(rotation, what: str) -> None:
+    """Each rotation (..., 3, 3) is proper (`improper_rotations`)."""
+    if not _is_concrete(rotation):
+        return
+    bad = improper_rotations(rotation)
     if bad:
         raise ValueError(
             f"Arm.{what}{'' if what == 'tool_rotation' else f' {bad}'} is not a proper rotation"

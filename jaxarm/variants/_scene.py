@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..physics._arm import Arm, paper_arm
+from ..physics._arm import Arm, improper_rotations, paper_arm
 from ..physics._urdf import Cylinder, load_urdf
 from ..sim._config import SimConfig
 from ..sim._path import (
@@ -231,8 +231,7 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
         )
         if rows is None:
             raise ValueError(f"path.rotation must be 3 rows of 3 numbers, got {rotation!r}")
-        r = np.asarray(rows)
-        if np.abs(r.T @ r - np.eye(3)).max() > 1e-6 or np.linalg.det(r) < 0:
+        if improper_rotations(np.asarray(rows)[None]):
             raise ValueError("path.rotation is not a proper rotation matrix")
         first = segments[0]
         start = path_table.get(
