@@ -66,6 +66,7 @@ from .physics import added_mass_velocity_torque as added_mass_velocity_torque
 from .physics import buoyancy_torque as buoyancy_torque
 from .physics import coriolis_matrix as coriolis_matrix
 from .physics import coriolis_product as coriolis_product
+from .physics import current_at as current_at
 from .physics import dh_placements as dh_placements
 from .physics import drag_torque as drag_torque
 from .physics import forward_dynamics as forward_dynamics
@@ -118,6 +119,7 @@ __all__ = [
     "AddedMassModel",
     "Arm",
     "Cylinder",
+    "current_at",
     "CASE_NAMES",
     "Case",
     "Desired",

@@ -44,4 +44,6 @@ __all__ = [
 ]
 
 # SimConfig(dynamics="autodiff") runs this plant; the simulator finds it by name.
-_register_plant(_Dynamics.AUTODIFF, lambda arm: lambda q, qd, v: plant_terms(arm, q, qd, v))
+_register_plant(
+    _Dynamics.AUTODIFF, lambda arm: lambda q, qd, v, t=None: plant_terms(arm, q, qd, v, t)
+)

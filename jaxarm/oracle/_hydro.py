@@ -24,6 +24,7 @@ import numpy as np
 from ..base._smooth import safe_sqrt
 from ..physics._arm import Arm
 from ..physics._bodies import cylinder_geometry
+from ..physics._current import current_law
 from ..physics._kinematics import angular_jacobians, link_frames, point_jacobians
 from ._dynamics import christoffel_product
 
@@ -90,9 +91,13 @@ def _buoyancy(arm: Arm, cyl: CylinderJacobians) -> jax.Array:
     return -lift @ centre_jac
 
 
-def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False) -> jax.Array:
+def _drag(
+    arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False, t=None
+) -> jax.Array:
     """Σ ∫ J(ξ)ᵀ ½ ρ C_D D |v_n| v_n L dξ by Gauss-Legendre on ξ, v_n the strip's
-    velocity relative to the water normal to the axis (`still`: ignoring any current)."""
+    velocity relative to the water normal to the axis, at time t (default 0), and an
+    accelerating current's push Σ ∫ -J(ξ)ᵀ ρ A (1 + C_M) P a L dξ (`still`: ignoring
+    any current)."""
     nodes, weights = np.polynomial.legendre.leggauss(arm.quadrature_points)
     xi = jnp.asarray((nodes + 1) / 2, qd.dtype)  # (P,)
     w = jnp.asarray(weights / 2, qd.dtype)
@@ -101,8 +106,10 @@ def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False) 
     va = va - jnp.sum(va * cyl.axis, -1, keepdims=True) * cyl.axis  # normal part
     vb = jnp.einsum("kij,j->ki", cyl.slope, qd)  # already normal to the axis
     vn = va[:, None, :] + xi[None, :, None] * vb[:, None, :]  # (K, P, 3)
-    current = arm.current_velocity
-    if current is not None and not still:
+    law = current_law(arm)
+    push = None
+    if law is not None and not still:
+        current, accel = law.at(jnp.zeros((), qd.dtype) if t is None else t)
         z = cyl.start_z[:, None] + xi[None, :] * cyl.span_z[:, None]  # (K, P)
         factor = jnp.ones_like(z)
         if arm.current_profile is not None:
@@ -110,6 +117,13 @@ def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False) 
             factor = jnp.interp(z, knots[:, 0], knots[:, 1])
         water = current[None, :] - (cyl.axis @ current)[:, None] * cyl.axis  # normal part
         vn = vn - factor[..., None] * water[:, None, :]
+        if accel is not None:
+            normal = accel[None, :] - (cyl.axis @ accel)[:, None] * cyl.axis  # (K, 3)
+            mass = arm.fluid_density * geo.volume * (1 + arm.added_mass_coefficient)
+            f = -(mass[:, None] * w * factor)[..., None] * normal[:, None, :]  # (K, P, 3)
+            push = jnp.einsum("kij,ki->j", cyl.start, jnp.sum(f, axis=1)) + jnp.einsum(
+                "kij,ki->j", cyl.slope, jnp.einsum("p,kpi->ki", xi, f)
+            )
     coef = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter * geo.length
     force = (
         coef[:, None, None]
@@ -119,7 +133,8 @@ def _drag(arm: Arm, cyl: CylinderJacobians, qd: jax.Array, still: bool = False) 
     )
     f0 = jnp.sum(force, axis=1)  # ∫ f dξ
     f1 = jnp.einsum("p,kpi->ki", xi, force)  # ∫ ξ f dξ
-    return jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
+    drag = jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
+    return drag if push is None else drag + push
 
 
 def _morison_velocity(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:

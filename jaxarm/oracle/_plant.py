@@ -19,7 +19,9 @@ from ._dynamics import com_jacobians, gravity_from_jacobians, mass_matrix_from_f
 from ._hydro import _added_mass, _buoyancy, _drag, _morison_velocity, cylinder_jacobians
 
 
-def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
+def plant_terms(
+    arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None, t=None
+) -> PlantTerms:
     """`jaxarm.plant_terms` (same arguments and result) by Jacobians and autodiff.
 
     One kinematic pass; the Coriolis products come from one linearization of
@@ -61,7 +63,7 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
             added_mass_velocity=added_velocity,
             gravity=gravity_from_jacobians(arm, inertia, com_jac),
             buoyancy=_buoyancy(arm, cyl),
-            drag=_drag(arm, cyl, qd),
+            drag=_drag(arm, cyl, qd, t=t),
             position=end_effector_pose(arm, frames)[:3, 3],
             jacobian=end_effector_jacobian(arm, frames)[:3],
             still_drag=None if arm.current_speed is None else _drag(arm, cyl, qd, still=True),

@@ -8,6 +8,7 @@ from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
 from ._bodies import LinkInertia as LinkInertia
 from ._bodies import link_inertia as link_inertia
+from ._current import current_at as current_at
 from ._kinematics import IKResult as IKResult
 from ._kinematics import forward_kinematics as forward_kinematics
 from ._kinematics import geometric_jacobian as geometric_jacobian
@@ -51,6 +52,7 @@ __all__ = [
     "cholesky_solve",
     "coriolis_matrix",
     "coriolis_product",
+    "current_at",
     "dh_placements",
     "drag_torque",
     "forward_dynamics",

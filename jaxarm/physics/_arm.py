@@ -18,6 +18,12 @@ import numpy as np
 
 from ..base._dtypes import float_dtype
 from ..base._enums import AddedMassModel, parse
+from ._current import (
+    DEFAULT_CURRENT_BANDWIDTH,
+    DEFAULT_CURRENT_MODES,
+    DEFAULT_CURRENT_TIME_CONSTANT,
+    current_draws,
+)
 
 PAPER_NUM_JOINTS = 6  # the paper's arm; any other arm has its own `Arm.num_joints`
 
@@ -26,6 +32,8 @@ DEFAULT_LINK_DIAMETER = 0.2  # m, every member a solid cylinder of this diameter
 DEFAULT_HUB_LENGTH = 0.3  # m, link 1: a hub coaxial with joint 1 (no length in Table 1)
 DEFAULT_END_EFFECTOR_LENGTH = 0.3  # m, link 6: a tool cylinder along -z6
 DEFAULT_QUADRATURE_POINTS = 8  # Gauss-Legendre points per cylinder
+DEFAULT_DRAG_COEFFICIENT = 1.05  # the paper's C_D (Section 4)
+DEFAULT_ADDED_MASS_COEFFICIENT = 0.8  # the paper's C_M (Section 4)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,8 +53,11 @@ class Arm:
         link_density: () density of the solid links, kg/m^3 (used only where the
             link inertias come from the cylinders).
         fluid_density: () density of the water, kg/m^3.
-        drag_coefficient: () Morison drag coefficient C_D.
-        added_mass_coefficient: () Morison added-mass coefficient C_M.
+        drag_coefficient: () or (K,) drag coefficient C_D, one for every cylinder or
+            one each.
+        added_mass_coefficient: () or (K,) added-mass coefficient C_M (the fluid's
+            mass moving with the normal motion, in units of the displaced mass),
+            likewise.
         gravity: () gravitational acceleration along -z of the base, m/s^2.
         link_mass: (n,) link masses, kg, or None: the links are the solid cylinders
             they carry (`link_density`).
@@ -59,6 +70,14 @@ class Arm:
             water (no current modelled; a zero speed is a current of speed zero).
         current_heading: () its direction in the base frame's x-y plane, from x
             towards y, rad (None exactly when current_speed is).
+        current_variation: () σ, the standard deviation of the current's speed about
+            current_speed as it varies in time (a first-order Gauss-Markov process, see
+            `jaxarm.physics._current`), m/s, or None: a steady current. The four
+            current_variation fields are None together.
+        current_time_constant: () τ, the variation's correlation time, s.
+        current_bandwidth: () ω_c, the fastest frequency in the variation, rad/s.
+        current_draws: (2, J) the realization: quantiles of the J frequencies and
+            the phases (`current_draws(seed)`), numbers in [0, 1).
         cylinder_link: static, (K,) index 0..n-1 of the link that carries each cylinder.
         quadrature_points: static, Gauss-Legendre points per cylinder for strip theory.
         added_mass_model: static, "lagrangian" (default) or "morison": how the
@@ -70,6 +89,10 @@ class Arm:
             ((z, factor), ...) with z increasing: the current at height z (base frame)
             is factor(z) times the current, linear between the knots and constant
             beyond them.
+        cylinder_flooded: static, (K,) True for a flooded cylinder: the water inside
+            moves with its link (its mass and inertia are added to the link's, a solid
+            cylinder of water, thin walls assumed), and, as for a solid one, the
+            outer volume's buoyancy, drag and added mass act on it.
     """
 
     joint_offset: jax.Array
@@ -89,6 +112,10 @@ class Arm:
     tool_rotation: jax.Array
     current_speed: jax.Array | None
     current_heading: jax.Array | None
+    current_variation: jax.Array | None
+    current_time_constant: jax.Array | None
+    current_bandwidth: jax.Array | None
+    current_draws: jax.Array | None
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     quadrature_points: int = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
@@ -97,6 +124,7 @@ class Arm:
     current_profile: tuple[tuple[float, float], ...] | None = dataclasses.field(
         metadata=dict(static=True)
     )
+    cylinder_flooded: tuple[bool, ...] = dataclasses.field(metadata=dict(static=True))
 
     @property
     def dtype(self) -> jnp.dtype:
@@ -128,8 +156,19 @@ class Arm:
         return self.link_mass is not None
 
     def replace(self, **changes) -> Arm:
-        """A copy with some fields changed (checked like a new arm)."""
-        return make_arm(**{**_fields(self), **changes})
+        """A copy with some fields changed (checked like a new arm); `make_arm`'s
+        current_seed and current_modes draw a new realization of a varying current.
+        Setting current_speed (or current_variation) to None drops what depends on it."""
+        fields = _fields(self)
+        if "current_speed" in changes and changes["current_speed"] is None:
+            changes.setdefault("current_heading", None)
+            changes.setdefault("current_variation", None)
+        if "current_variation" in changes and changes["current_variation"] is None:
+            for name in _VARIATION_FIELDS:
+                changes.setdefault(name, None)
+        if "current_seed" in changes or "current_modes" in changes:
+            fields["current_draws"] = None
+        return make_arm(**{**fields, **changes})
 
 
 jax.tree_util.register_dataclass(Arm)  # leaves and static fields from the field metadata
@@ -153,8 +192,8 @@ def make_arm(
     cylinder_link,
     link_density=2700.0,
     fluid_density=1025.9,
-    drag_coefficient=1.05,
-    added_mass_coefficient=0.8,
+    drag_coefficient=DEFAULT_DRAG_COEFFICIENT,
+    added_mass_coefficient=DEFAULT_ADDED_MASS_COEFFICIENT,
     gravity=9.81,
     link_mass=None,
     link_com=None,
@@ -164,6 +203,13 @@ def make_arm(
     current_speed=None,
     current_heading=None,
     current_profile=None,
+    current_variation=None,
+    current_time_constant=None,
+    current_bandwidth=None,
+    current_draws=None,
+    current_seed=None,
+    current_modes=None,
+    cylinder_flooded=None,
     quadrature_points: int = DEFAULT_QUADRATURE_POINTS,
     added_mass_model: str = "lagrangian",
     joint_names=None,
@@ -180,8 +226,9 @@ def make_arm(
         cylinder_diameter: (K,) diameters.
         cylinder_link: K link indices in 0..n-1. Without given inertials every link
             needs at least one cylinder, or the mass matrix is singular.
-        link_density, fluid_density, drag_coefficient, added_mass_coefficient,
-            gravity: scalars, see `Arm`.
+        link_density, fluid_density, gravity: scalars, see `Arm`.
+        drag_coefficient, added_mass_coefficient: a scalar for every cylinder, or
+            K values, one per cylinder.
         link_mass, link_com, link_inertia: the links' mass properties, all three
             or none (default: the solid cylinders').
         tool_offset, tool_rotation: the end effector's pose in the last link's frame
@@ -189,6 +236,12 @@ def make_arm(
         current_speed, current_heading, current_profile: a horizontal current (see
             `Arm`); default still water. A heading alone is refused; a speed alone
             flows along x.
+        current_variation, current_time_constant, current_bandwidth: a current whose
+            speed varies in time (see `Arm`); default steady. The time constant
+            defaults to 20 s and the bandwidth to 1 rad/s where a variation is given.
+        current_draws: its realization, (2, J); default drawn from current_seed.
+        current_seed: the realization's seed (default 0); current_modes: J (default 32).
+        cylinder_flooded: K booleans (default: every cylinder solid).
         quadrature_points: Gauss-Legendre points per cylinder (>= 1).
         added_mass_model: "lagrangian" (energy-consistent, default) or "morison".
         joint_names: n names; default "joint1".."jointn".
@@ -216,8 +269,11 @@ def make_arm(
         cylinder_diameter=(cylinder_diameter, (k,)),
         link_density=(link_density, ()),
         fluid_density=(fluid_density, ()),
-        drag_coefficient=(drag_coefficient, ()),
-        added_mass_coefficient=(added_mass_coefficient, ()),
+        drag_coefficient=(drag_coefficient, _per_cylinder_shape(drag_coefficient, k)),
+        added_mass_coefficient=(
+            added_mass_coefficient,
+            _per_cylinder_shape(added_mass_coefficient, k),
+        ),
         gravity=(gravity, ()),
         tool_offset=(tool_offset, (3,)),
         tool_rotation=(np.eye(3) if tool_rotation is None else tool_rotation, (3, 3)),
@@ -234,6 +290,36 @@ def make_arm(
     if current_speed is not None:
         heading = 0.0 if current_heading is None else current_heading
         arrays.update(current_speed=(current_speed, ()), current_heading=(heading, ()))
+    variation = dict(current_time_constant=current_time_constant,
+                     current_bandwidth=current_bandwidth, current_draws=current_draws,
+                     current_seed=current_seed, current_modes=current_modes)  # fmt: skip
+    if current_variation is None:
+        stray = [name for name, value in variation.items() if value is not None]
+        if stray:
+            raise ValueError(f"Arm.{stray[0]} given without current_variation")
+    else:
+        if current_speed is None:
+            raise ValueError("Arm.current_variation given without current_speed")
+        if current_draws is None:
+            modes = DEFAULT_CURRENT_MODES if current_modes is None else current_modes
+            if isinstance(modes, bool) or not isinstance(modes, int | np.integer) or modes < 1:
+                raise ValueError(f"Arm.current_modes must be a positive integer, got {modes!r}")
+            current_draws = current_draws_of(0 if current_seed is None else current_seed, modes)
+        elif current_seed is not None or current_modes is not None:
+            raise ValueError("Arm.current_draws given with current_seed or current_modes")
+        draws_shape = np.shape(current_draws)
+        if len(draws_shape) != 2 or draws_shape[0] != 2 or draws_shape[1] < 1:
+            raise ValueError(f"Arm.current_draws must have shape (2, J), got {draws_shape}")
+        if current_time_constant is None:
+            current_time_constant = DEFAULT_CURRENT_TIME_CONSTANT
+        if current_bandwidth is None:
+            current_bandwidth = DEFAULT_CURRENT_BANDWIDTH
+        arrays.update(
+            current_variation=(current_variation, ()),
+            current_time_constant=(current_time_constant, ()),
+            current_bandwidth=(current_bandwidth, ()),
+            current_draws=(current_draws, tuple(draws_shape)),
+        )
     out = {name: _field(name, value, shape, dtype) for name, (value, shape) in arrays.items()}
     _check_rotations(out["joint_rotation"], "joint_rotation of joints")
     _check_rotations(out["tool_rotation"][None], "tool_rotation")  # one: no index named
@@ -243,7 +329,7 @@ def make_arm(
     if int(quadrature_points) < 1:
         raise ValueError(f"Arm.quadrature_points must be >= 1, got {quadrature_points}")
     added_mass_model = parse(AddedMassModel, added_mass_model, "Arm.added_mass_model")
-    currents = ("current_speed", "current_heading")
+    currents = ("current_speed", "current_heading", "current_variation", *_VARIATION_FIELDS)
     return Arm(
         **{name: out.get(name) for name in dict.fromkeys((*arrays, *inertials, *currents))},
         cylinder_link=cylinder_link,
@@ -252,6 +338,7 @@ def make_arm(
         joint_names=_joint_names(joint_names, n),
         joint_limits=_joint_limits(joint_limits, n),
         current_profile=_current_profile(current_profile),
+        cylinder_flooded=_flooded(cylinder_flooded, k),
     )
 
 
@@ -408,6 +495,35 @@ def _current_profile(profile) -> tuple[tuple[float, float], ...] | None:
     return tuple((float(z), float(f)) for z, f in knots)
 
 
+_VARIATION_FIELDS = ("current_time_constant", "current_bandwidth", "current_draws")
+
+
+def current_draws_of(seed, modes: int) -> np.ndarray:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"Arm.current_seed must be a non-negative integer, got {seed!r}")
+    return current_draws(int(seed), int(modes))
+
+
+def _per_cylinder_shape(value, k: int) -> tuple[int, ...]:
+    """() for one value for every cylinder, else (K,): one per cylinder."""
+    return () if np.ndim(value) == 0 else (k,)
+
+
+def _flooded(flooded, k: int) -> tuple[bool, ...]:
+    if flooded is None:
+        return (False,) * k
+    values = tuple(flooded) if isinstance(flooded, list | tuple | np.ndarray) else None
+    if (
+        values is None
+        or len(values) != k
+        or not all(isinstance(x, bool | np.bool_) for x in values)
+    ):
+        raise ValueError(
+            f"Arm.cylinder_flooded must be {k} booleans, one per cylinder, got {flooded!r}"
+        )
+    return tuple(bool(x) for x in values)
+
+
 def _link_indices(cylinder_link, n: int) -> tuple[int, ...]:
     """The cylinders' link indices as ints, or ValueError."""
     links = np.asarray(cylinder_link).ravel()
@@ -420,13 +536,20 @@ def _link_indices(cylinder_link, n: int) -> tuple[int, ...]:
     return tuple(int(i) for i in links)
 
 
-_POSITIVE_FIELDS = ("cylinder_diameter", "link_density", "fluid_density")
+_POSITIVE_FIELDS = (
+    "cylinder_diameter",
+    "link_density",
+    "fluid_density",
+    "current_time_constant",
+    "current_bandwidth",
+)
 _NON_NEGATIVE_FIELDS = (
     "drag_coefficient",
     "added_mass_coefficient",
     "gravity",
     "link_mass",
     "current_speed",
+    "current_variation",
 )
 
 
@@ -447,6 +570,8 @@ def _field(name: str, value, shape: tuple, dtype) -> jax.Array:
             raise ValueError(f"Arm.{name} must be positive, got {v}")
         if name in _NON_NEGATIVE_FIELDS and np.any(v < 0):
             raise ValueError(f"Arm.{name} must be non-negative, got {v}")
+        if name == "current_draws" and np.any((v < 0) | (v >= 1)):
+            raise ValueError("Arm.current_draws must be numbers in [0, 1)")
     return value
 
 

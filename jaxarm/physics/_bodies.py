@@ -64,13 +64,19 @@ def link_onehot(arm: Arm) -> np.ndarray:
     return onehot
 
 
-def link_inertia(arm: Arm) -> LinkInertia:
+def link_inertia(arm: Arm, *, entrained: bool = True) -> LinkInertia:
     """Mass, centre of mass and inertia of each link: the arm's own where given
-    (`Arm.link_mass` ...), else those of its solid cylinders."""
-    if arm.has_inertials:
-        return LinkInertia(arm.link_mass, arm.link_com, arm.link_inertia)
+    (`Arm.link_mass` ...), else those of its solid cylinders; with `entrained`, plus
+    the water inside its flooded cylinders (`Arm.cylinder_flooded`), which moves with it.
+    """
+    flooded = np.asarray(arm.cylinder_flooded, bool)
     geo = cylinder_geometry(arm)
-    mass_k = arm.link_density * geo.volume
+    with_water = entrained and bool(flooded.any())
+    if arm.has_inertials and not with_water:
+        return LinkInertia(arm.link_mass, arm.link_com, arm.link_inertia)
+    water = arm.fluid_density * jnp.asarray(flooded, arm.dtype) if with_water else 0.0
+    density = water if arm.has_inertials else arm.link_density + water
+    mass_k = density * geo.volume
     com_k = 0.5 * (arm.cylinder_start + arm.cylinder_end)
     radius2 = (arm.cylinder_diameter / 2) ** 2
     eye = jnp.eye(3, dtype=arm.dtype)
@@ -79,10 +85,25 @@ def link_inertia(arm: Arm) -> LinkInertia:
     inertia_k = mass_k[:, None, None] * (
         transverse[:, None, None] * (eye - outer) + (radius2 / 2)[:, None, None] * outer
     )
+    links = np.asarray(arm.cylinder_link, dtype=int)
     mass = _link_sum(arm, mass_k)
-    com = _link_sum(arm, mass_k[:, None] * com_k) / mass[:, None]
-    offset = com_k - com[np.asarray(arm.cylinder_link)]  # parallel-axis shift
-    shift = mass_k[:, None, None] * (
+    first = _link_sum(arm, mass_k[:, None] * com_k)
+    if arm.has_inertials:  # the given bodies, then the water inside them
+        mass = mass + arm.link_mass
+        first = first + arm.link_mass[:, None] * arm.link_com
+    # A massless link (a frame in given inertials, with no water in it) keeps its com.
+    com = first / jnp.where(mass > 0, mass, 1.0)[:, None]
+    if arm.has_inertials:
+        com = jnp.where((mass > 0)[:, None], com, arm.link_com)
+    inertia = _link_sum(arm, inertia_k + _parallel_axis(mass_k, com_k - com[links], eye))
+    if arm.has_inertials:
+        inertia = inertia + arm.link_inertia
+        inertia = inertia + _parallel_axis(arm.link_mass, arm.link_com - com, eye)
+    return LinkInertia(mass, com, inertia)
+
+
+def _parallel_axis(mass: jax.Array, offset: jax.Array, eye: jax.Array) -> jax.Array:
+    """(..., 3, 3) m (|d|² 1 - d dᵀ): a body's inertia moved by d off its centre of mass."""
+    return mass[:, None, None] * (
         jnp.sum(offset**2, -1)[:, None, None] * eye - offset[:, :, None] * offset[:, None, :]
     )
-    return LinkInertia(mass, com, _link_sum(arm, inertia_k + shift))

@@ -111,6 +111,25 @@ def _drag_wrench(cyl: Cylinders, links, w, v, current=None):
     return _per_link(moment, n, links), _per_link(total, n, links)
 
 
+def _current_push(cyl: Cylinders, links, accel, factor):
+    """(n, f), (n, 3) each, about the link origins, on the left of Eq. (1): minus the
+    force of an accelerating current, ρ A (1 + C_M) P a per unit length (Froude-Krylov
+    and added mass), a the current's acceleration (n, 3) in each link's frame, times
+    the depth factor (K, P) at the Gauss points (None: uniform)."""
+    n = accel.shape[0]
+    a = _per_cylinder(accel, links)
+    a = a - dot(a, cyl.axis)[..., None] * cyl.axis  # the part normal to the axis
+    if factor is None:  # ∫ dξ = 1, ∫ ξ dξ = 1/2
+        total = -cyl.displaced[:, None] * a
+        first = 0.5 * total
+    else:
+        weighted = factor * cyl.weights  # (K, P)
+        total = -(cyl.displaced * add_up(weighted, -1))[:, None] * a
+        first = -(cyl.displaced * add_up(weighted * cyl.nodes, -1))[:, None] * a
+    moment = cross(cyl.start, total) + cross(cyl.span, first)
+    return _per_link(moment, n, links), _per_link(total, n, links)
+
+
 def _morison_wrench(cyl: Cylinders, links, w, v):
     """(n, f) of Morison's μ P (ω x v_p) over a link's cylinders, about the link origin.
 
@@ -143,7 +162,7 @@ class _Sweep(NamedTuple):
 _CHANNELS = ("coriolis", "coriolis_reference", "added_mass_velocity", "gravity", "buoyancy", "drag")
 
 
-def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
+def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array, flow=None) -> _Sweep:
     """The outward recursion, a `lax.scan` over the links (compiled once, not once
     per link: unrolled, the gradient of the sweep compiled much slower), then, for all
     links at once in the base frame, the inward sums of the wrenches into the joints
@@ -184,7 +203,7 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     with jax.named_scope("link_wrenches"):  # every link at once, (n, ...) arrays
         swap = lambda x: jnp.swapaxes(x, 0, 1)  # (n, 2, 3) -> (2, n, 3)
         up = world_r[:, 2, :]  # world z in each link frame
-        water = _water(sp, world_r, world_o)
+        water = _water(sp, world_r, world_o, flow)
         wrench_n, wrench_f = _link_wrenches(sp, up, swap(tw), swap(tv), swap(bw), swap(bv), water)
 
     # Joint i's unit twist about the base origin, (z_i, o_i x z_i), in the base frame.
@@ -231,13 +250,19 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array) -> _Sweep:
     return _Sweep(world_r, world_o, torques, mass)
 
 
-def _water(sp: SpatialArm, world_r, world_o):
-    """The current as `_drag_wrench` takes it, or None in still water."""
-    if sp.current is None:
+def _water(sp: SpatialArm, world_r, world_o, flow):
+    """(velocity, factor, acceleration) of the current: velocity and acceleration (n, 3)
+    in each link's frame (acceleration None for a steady current), factor (K, P) the
+    depth profile at the Gauss points (None: uniform); None in still water.
+
+    flow: the current's (velocity, acceleration) in the base frame (`CurrentLaw.at`)."""
+    if flow is None:
         return None
-    water = matvec_t(world_r, sp.current)  # (n, 3): in each link's frame
+    velocity, acceleration = flow
+    water = matvec_t(world_r, velocity)  # (n, 3): in each link's frame
+    accel = None if acceleration is None else matvec_t(world_r, acceleration)
     if sp.current_profile is None:
-        return water, None
+        return water, None, accel
     links = sp.cylinder_link
     cyl = sp.cylinders
     up = _per_cylinder(world_r[:, 2, :], links)  # (K, 3)
@@ -245,13 +270,14 @@ def _water(sp: SpatialArm, world_r, world_o):
     z = (height + dot(up, cyl.start))[:, None] + cyl.nodes * dot(up, cyl.span)[:, None]
     knots = np.asarray(sp.current_profile)
     factor = jnp.interp(z, jnp.asarray(knots[:, 0], z.dtype), jnp.asarray(knots[:, 1], z.dtype))
-    return water, factor
+    return water, factor, accel
 
 
 def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
     """(n, f), each (channels, n links, 3), in the link frames; channels as `_CHANNELS`,
     and a seventh, the drag in still water, when the arm is in a current (`water`, as
-    `_drag_wrench` takes it).
+    `_water` gives it). The drag channel holds all the current does: the drag on the
+    relative velocity and an accelerating current's push (`_current_push`).
 
     up: (n, 3) world z in each link's frame; tw, tv, bw, bv: (2, n, 3) the twists and
     bias accelerations of the channels q̇ and v.
@@ -280,9 +306,13 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
         buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
-        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel, water)
+        current = None if water is None else water[:2]
+        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel, current)
         if water is not None:
             still = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
+            if water[2] is not None:
+                pn, pf = _current_push(sp.cylinders, sp.cylinder_link, water[2], water[1])
+                drag = (drag[0] + pn, drag[1] + pf)
     g = sp.gravity
     gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)
     channels = (coriolis, reference, added_velocity, gravity, buoyancy, drag)
@@ -292,32 +322,38 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
 
 
 def spatial_plant_terms(
-    sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None
+    sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None, t=None
 ) -> PlantTerms:
-    """`PlantTerms` at (q, q̇) from a precomputed `SpatialArm` (the closed loop's path)."""
+    """`PlantTerms` at (q, q̇) and time t (for a varying current; default 0) from a
+    precomputed `SpatialArm` (the closed loop's path)."""
     with jax.named_scope("plant_terms"):
         v = jnp.zeros_like(qd) if v is None else v
-        sweep = _sweep(sp, q, qd, v)
+        flow = None
+        if sp.current is not None:
+            flow = sp.current.at(jnp.zeros((), q.dtype) if t is None else t)
+        sweep = _sweep(sp, q, qd, v, flow)
         tip = sweep.world_origin[-1] + matvec(sweep.world_rotation[-1], sp.tool_offset)
         axes = sweep.world_rotation[:, :, 2]  # (n, 3) joint axes in the base frame
         jacobian = cross(axes, tip - sweep.world_origin).T  # column j: z_j x (p - o_j)
-        t = sweep.torques
+        torque = sweep.torques
         return PlantTerms(
             mass=sweep.mass[0],
             added_mass=sweep.mass[1],
-            coriolis=t[0],
-            coriolis_reference=t[1],
-            added_mass_velocity=t[2],
-            gravity=t[3],
-            buoyancy=t[4],
-            drag=t[5],
+            coriolis=torque[0],
+            coriolis_reference=torque[1],
+            added_mass_velocity=torque[2],
+            gravity=torque[3],
+            buoyancy=torque[4],
+            drag=torque[5],
             position=tip,
             jacobian=jacobian,
-            still_drag=t[6] if sp.current is not None else None,
+            still_drag=torque[6] if sp.current is not None else None,
         )
 
 
-def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None) -> PlantTerms:
+def plant_terms(
+    arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = None, t=None
+) -> PlantTerms:
     """All terms of Eq. (1) at (q, q̇) by one recursive sweep (see the module docstring).
 
     Args:
@@ -325,17 +361,19 @@ def plant_terms(arm: Arm, q: jax.Array, qd: jax.Array, v: jax.Array | None = Non
         q, qd: (n,) joint angles and velocities.
         v: optional (n,) vector for `coriolis_reference` = C(q, q̇) v (the
             controller's C θ̇_r).
+        t: the time, s, where the arm's current varies (`Arm.current_variation`);
+            default 0.
 
     Returns:
         `PlantTerms`.
     """
-    return spatial_plant_terms(spatial_arm(arm), q, qd, v)
+    return spatial_plant_terms(spatial_arm(arm), q, qd, v, t)
 
 
 def _recursive_plant(arm: Arm):
-    """(q, q̇, v) -> `PlantTerms`, with the arm's state-independent part computed once."""
+    """(q, q̇, v, t) -> `PlantTerms`, with the arm's state-independent part computed once."""
     spatial = spatial_arm(arm)
-    return lambda q, qd, v: spatial_plant_terms(spatial, q, qd, v)
+    return lambda q, qd, v, t=None: spatial_plant_terms(spatial, q, qd, v, t)
 
 
 register_plant(Dynamics.RECURSIVE, _recursive_plant)

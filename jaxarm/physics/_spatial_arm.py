@@ -16,6 +16,7 @@ import numpy as np
 
 from ._arm import Arm
 from ._bodies import cylinder_geometry, link_inertia, link_onehot
+from ._current import CurrentLaw, current_law
 from .spatial import Inertia, matmul, rigid_inertia, skew
 
 
@@ -33,6 +34,9 @@ class Cylinders(NamedTuple):
         added_mass: (K,) ρ C_M A L, kg.
         drag: (K, P) ½ ρ C_D D L w_i: drag force per (m/s)² at Gauss point i, N s²/m².
         nodes: (P,) the Gauss points' ξ in [0, 1] along the axis.
+        weights: (P,) their weights, summing to 1.
+        displaced: (K,) ρ A L (1 + C_M), kg: what an accelerating current pushes on
+            (Froude-Krylov and added mass).
     """
 
     start: jax.Array
@@ -41,6 +45,8 @@ class Cylinders(NamedTuple):
     added_mass: jax.Array
     drag: jax.Array
     nodes: jax.Array
+    weights: jax.Array
+    displaced: jax.Array
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,7 +67,7 @@ class SpatialArm:
         lift_moment: (n, 3) Σ ρ g V c over the link's cylinders (c their centres), N m.
         gravity: () m/s².
         tool_offset: (3,) the end effector's origin in the last link's frame, m.
-        current: (3,) the water current's velocity in the base frame, m/s, or None.
+        current: the current's `CurrentLaw` in time, or None in still water.
         cylinders: `Cylinders`.
         cylinder_link: static, as `Arm.cylinder_link`: the link of each cylinder.
         added_mass_model: static, as `Arm.added_mass_model`.
@@ -78,7 +84,7 @@ class SpatialArm:
     lift_moment: jax.Array
     gravity: jax.Array
     tool_offset: jax.Array
-    current: jax.Array | None
+    current: CurrentLaw | None
     cylinders: Cylinders
     cylinder_link: tuple[int, ...] = dataclasses.field(metadata=dict(static=True))
     added_mass_model: str = dataclasses.field(metadata=dict(static=True))
@@ -133,6 +139,8 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             added_mass=mu,
             drag=drag_k[:, None] * w,
             nodes=xi,
+            weights=w,
+            displaced=arm.fluid_density * geo.volume + mu,
         )
         return SpatialArm(
             rotation=arm.joint_rotation,
@@ -145,7 +153,7 @@ def spatial_arm(arm: Arm) -> SpatialArm:
             lift_moment=onehot @ (lift_k[:, None] * centre),
             gravity=arm.gravity,
             tool_offset=arm.tool_offset,
-            current=arm.current_velocity,
+            current=current_law(arm),
             cylinders=cylinders,
             cylinder_link=arm.cylinder_link,
             added_mass_model=arm.added_mass_model,

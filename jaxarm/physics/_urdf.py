@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._arm import Arm, make_arm
+from ._arm import DEFAULT_ADDED_MASS_COEFFICIENT, DEFAULT_DRAG_COEFFICIENT, Arm, make_arm
 from ._bodies import cylinder_geometry, link_inertia
 
 PEDESTAL_DIAMETER = 0.4  # m, visual only: the pedestal is fixed to the base
@@ -59,8 +59,24 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
 
     Returns:
         URDF XML text.
+
+    The cylinders are written as URDF geometry; per-cylinder coefficients and flooding
+    (`Arm.cylinder_flooded`) are not URDF: the inertias written are the dry links',
+    and a warning says what was left out (give it to `load_urdf` again).
     """
-    inertia = link_inertia(arm)
+    left_out = [
+        name
+        for name in ("drag_coefficient", "added_mass_coefficient")
+        if np.ndim(getattr(arm, name)) > 0
+    ] + (["cylinder_flooded"] if any(arm.cylinder_flooded) else [])
+    if left_out:
+        warnings.warn(
+            f"to_urdf writes no {', '.join(left_out)} (not URDF): pass them to load_urdf "
+            "again (its cylinders= and water keywords)",
+            UserWarning,
+            stacklevel=2,
+        )
+    inertia = link_inertia(arm, entrained=False)
     mass, com, tensor = (np.asarray(x, dtype=float) for x in inertia)
     # Given inertials may have massless links (frames); cylinders' links may not.
     least = 0.0 if arm.has_inertials else np.finfo(float).tiny
@@ -143,16 +159,23 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
 
 
 class Cylinder(NamedTuple):
-    """A hydrodynamic body of a link: a solid cylinder, in the URDF link's own frame.
+    """A hydrodynamic body of a link: a cylinder, in the URDF link's own frame.
 
     Attributes:
         start, end: (3,) the axis end points, m.
         diameter: m.
+        drag_coefficient: its C_D, or None: the arm's (`load_urdf`'s keyword, default
+            `make_arm`'s).
+        added_mass_coefficient: its C_M, or None: likewise.
+        flooded: True when water fills it and moves with the link (`Arm.cylinder_flooded`).
     """
 
     start: Sequence[float]
     end: Sequence[float]
     diameter: float
+    drag_coefficient: float | None = None
+    added_mass_coefficient: float | None = None
+    flooded: bool = False
 
 
 class _Joint(NamedTuple):
@@ -395,7 +418,7 @@ def load_urdf(
     # (the base's, then joint i's); fixed joints extend it, moving joints start anew.
     offsets, rotations, names, limits = [], [], [], []
     bodies: list[list[_Mass]] = []
-    cylinder_rows: list[tuple[int, np.ndarray, np.ndarray, float]] = []
+    cylinder_rows: list[tuple[int, np.ndarray, np.ndarray, Cylinder]] = []
     no_water: list[str] = []
     frame = np.eye(4)
 
@@ -420,7 +443,7 @@ def load_urdf(
         for c in found:
             start = frame[:3, :3] @ np.asarray(c.start, float) + frame[:3, 3]
             end = frame[:3, :3] @ np.asarray(c.end, float) + frame[:3, 3]
-            cylinder_rows.append((len(bodies) - 1, start, end, float(c.diameter)))
+            cylinder_rows.append((len(bodies) - 1, start, end, Cylinder(*c)))
 
     attach(base, moving=False)
     for joint in path:
@@ -454,13 +477,22 @@ def load_urdf(
         )
     masses = [_combined(group) for group in bodies]
     k = len(cylinder_rows)
+    bodies_k = [c[3] for c in cylinder_rows]
+    defaults = dict(drag_coefficient=DEFAULT_DRAG_COEFFICIENT,
+                    added_mass_coefficient=DEFAULT_ADDED_MASS_COEFFICIENT)  # fmt: skip
+    for name, default in defaults.items():  # a cylinder's own coefficient, else the arm's
+        own = [getattr(c, name) for c in bodies_k]
+        if any(x is not None for x in own):
+            arm_wide = water.get(name, default)
+            water[name] = np.array([arm_wide if x is None else float(x) for x in own])
     return make_arm(
         joint_offset=np.stack(offsets),
         joint_rotation=np.stack(rotations),
         cylinder_start=np.array([c[1] for c in cylinder_rows]).reshape(k, 3),
         cylinder_end=np.array([c[2] for c in cylinder_rows]).reshape(k, 3),
-        cylinder_diameter=np.array([c[3] for c in cylinder_rows]).reshape(k),
+        cylinder_diameter=np.array([float(c.diameter) for c in bodies_k]).reshape(k),
         cylinder_link=[c[0] for c in cylinder_rows],
+        cylinder_flooded=[bool(c.flooded) for c in bodies_k],
         link_mass=np.array([m.mass for m in masses]),
         link_com=np.stack([m.com for m in masses]),
         link_inertia=np.stack([m.inertia for m in masses]),

@@ -93,9 +93,9 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     smoothing = config.active_smoothing
     with jax.named_scope("surface"):
         sf = surface(case, smoothing, state, t, desired, fs0)
-    terms = plant(state.q, state.qd, sf.qd_r)
+    terms = plant(state.q, state.qd, sf.qd_r, t)
     # Without an arm of its own, the controller models the plant in still water.
-    model_terms = terms.still_water() if model is None else model(state.q, state.qd, sf.qd_r)
+    model_terms = terms.still_water() if model is None else model(state.q, state.qd, sf.qd_r, t)
     with jax.named_scope("control_law"):
         tau = control_torque(case, smoothing, model_terms, state, sf)
     tau_d, f_ext = case.disturbance.at(t)  # the signals keep the value at t itself
@@ -149,7 +149,7 @@ def _held_dynamics(plant, case: Case, held: Held, u, state: LoopState):
     """(d state/dt, Signals) between two samples: the plant under the held torque and the
     disturbance at u = (t,) or (t, desired, right) (see `loop_dynamics`); the
     controller's states move at their held rates."""
-    terms = plant(state.q, state.qd, None)
+    terms = plant(state.q, state.qd, None, u[0])
     right = u[2] if _starts_step(u) else False
     qdd = acceleration(terms, held.tau, *case.disturbance.at(u[0], right_limit=right))
     return held.rates._replace(q=state.qd, qd=qdd), held.signals

@@ -93,6 +93,13 @@ def uniforms(seed: int, name: str, count: int) -> np.ndarray:
     return rng.random(count) + 2.0**-54  # random() is k 2^-53, k < 2^53: keep off 0 and 1
 
 
+def current_realizations(seed: int, count: int, modes: int) -> np.ndarray:
+    """(count, 2, modes) draws of a varying current (`Arm.current_draws`), one per
+    variant: entry i depends on (seed, i) only."""
+    rng = np.random.default_rng([seed, zlib.crc32(b"current_draws")])
+    return rng.random((count, 2, modes))
+
+
 class _Kind:
     """What one kind of distribution needs, knows and draws."""
 

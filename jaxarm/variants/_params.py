@@ -83,18 +83,27 @@ PARAMS: dict[str, Param] = {
     "link_density": _param("arm.link_density", "set", POSITIVE, "kg/m^3", "density of the solid links: mass and inertia (plant only)"),
     "current_speed": _param("arm.current_speed", "set", NON_NEGATIVE, "m/s", "speed of a horizontal current (plant only; the controller models still water)"),
     "current_heading": _param("arm.current_heading", "set", REAL, "rad", "the current's direction, from base x towards y (plant only)"),
+    "current_variation": _param("arm.current_variation", "set", NON_NEGATIVE, "m/s", "standard deviation of the current's speed varying in time, a Gauss-Markov process with its own realization per variant (plant only)"),
+    "current_time_constant": _param("arm.current_time_constant", "set", POSITIVE, "s", "correlation time of the current's variation (plant only)"),
 }  # fmt: skip
 
 
 def in_a_current(arm: Arm, names) -> Arm:
     """`arm`, given a current of speed zero (the same drag as still water, exactly) when
-    any of the parameters `names` sets the current, so that they have a field to set."""
-    sets_current = any(
-        target.startswith("arm.current_") for name in names for target in PARAMS[name].targets
-    )
-    if sets_current and arm.current_speed is None:
-        return arm.replace(current_speed=0.0, current_heading=0.0)
+    any of the parameters `names` sets the current, and a variation of zero when any
+    sets its variation, so that they have a field to set."""
+    targets = {target for name in names for target in PARAMS[name].targets}
+    if any(t.startswith("arm.current_") for t in targets) and arm.current_speed is None:
+        arm = arm.replace(current_speed=0.0, current_heading=0.0)
+    varies = {"arm.current_variation", "arm.current_time_constant"} & targets
+    if varies and arm.current_variation is None:
+        arm = arm.replace(current_variation=0.0)
     return arm
+
+
+def varies_current(names) -> bool:
+    """Whether the parameters `names` make the plants' currents vary in time."""
+    return any(PARAMS[name].targets[0] == "arm.current_variation" for name in names)
 
 
 def _steps(path: str) -> list[tuple[str, int | None]]:

@@ -44,6 +44,7 @@ from ._validate import unknown
 ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
 PATH_KEYS = ("segments", "rotation", "initial_position", "initial_guess_deg")
 _CYLINDER_KEYS = ("start", "end", "diameter")
+_CYLINDER_OPTIONS = ("drag_coefficient", "added_mass_coefficient", "flooded")
 
 
 class Scene(NamedTuple):
@@ -123,11 +124,12 @@ def _numbers(x) -> bool:
     return all(isinstance(v, int | float) and not isinstance(v, bool) for v in flat)
 
 
-def _keyed(where: str, spec, keys) -> None:
-    """`spec` is a table of exactly `keys`, or ValueError naming `where`."""
+def _keyed(where: str, spec, keys, optional=()) -> None:
+    """`spec` is a table of exactly `keys` (and any of `optional`), or ValueError
+    naming `where`."""
     if not isinstance(spec, dict):
         raise ValueError(f"{where} must be a table with {', '.join(keys)}, got {spec!r}")
-    unknown(f"{where}.", spec, keys)
+    unknown(f"{where}.", spec, (*keys, *optional))
     missing = [k for k in keys if k not in spec]
     if missing:
         raise ValueError(f"{where} lacks {missing[0]!r}")
@@ -143,12 +145,23 @@ def _cylinders(where: str, table) -> dict[str, tuple[Cylinder, ...]]:
         rows = []
         for i, body in enumerate(bodies):
             at = f"{where}.{link}[{i}]"
-            _keyed(at, body, _CYLINDER_KEYS)
+            _keyed(at, body, _CYLINDER_KEYS, _CYLINDER_OPTIONS)
             diameter = _vector(f"{at}.diameter", [body["diameter"]], 1)[0]
             if diameter <= 0:
                 raise ValueError(f"{at}.diameter must be positive, got {diameter}")
+            coefficients = {}
+            for name in _CYLINDER_OPTIONS[:2]:
+                if name in body:
+                    value = _vector(f"{at}.{name}", [body[name]], 1)[0]
+                    if value < 0:
+                        raise ValueError(f"{at}.{name} must be non-negative, got {value}")
+                    coefficients[name] = value
+            flooded = body.get("flooded", False)
+            if not isinstance(flooded, bool):
+                raise ValueError(f"{at}.flooded must be true or false, got {flooded!r}")
             rows.append(Cylinder(_vector(f"{at}.start", body["start"], 3),
-                                 _vector(f"{at}.end", body["end"], 3), diameter))  # fmt: skip
+                                 _vector(f"{at}.end", body["end"], 3), diameter,
+                                 flooded=flooded, **coefficients))  # fmt: skip
         out[link] = tuple(rows)
     return out
 

@@ -5,6 +5,7 @@ Run r of a sweep is variant r // C under controller r % C (C controllers).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 import jax
@@ -14,7 +15,7 @@ from ..base._dtypes import float_dtype
 from ..control._cases import Case, TunedGains, check_gains_reach, paper_cases
 from ..physics._arm import Arm
 from ._config import SweepConfig
-from ._distributions import grid_size, uniforms
+from ._distributions import current_realizations, grid_size, uniforms
 from ._params import PARAMS, apply, in_a_current, own_values
 
 
@@ -183,6 +184,11 @@ def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> 
     for name, v in values.items():
         if name not in unapplied:
             cases, arms = apply(name, cases, arms, v)
+    if arms is not None and arms.current_draws is not None:
+        # Each variant its own realization of the current, the same under every controller.
+        modes = arms.current_draws.shape[-1]
+        draws = current_realizations(variants.seed, int(variant.max(initial=-1)) + 1, modes)
+        arms = dataclasses.replace(arms, current_draws=draws[variant].astype(arms.dtype))
     return VariantBatch(
         arm=arms if config.plant_varies else variants.arm,
         cases=cases,
