@@ -162,8 +162,9 @@ def _tune(args) -> int:
     if args.iterations is not None:
         tc = tc._replace(iterations=positive_int("--iterations", args.iterations))
     check_output_folder(args.out)  # before training, not after it
-    config = tuning_config(tc.horizon)
-    check_reference(tuning_config(tc.heldout_horizon))  # the held-out runs, checked now
+    duration = tc.sweep.sim.path_duration  # the variants config's path (the paper's: 1000 s)
+    config = tuning_config(tc.horizon, duration)
+    check_reference(tuning_config(tc.heldout_horizon, duration))  # the held-out runs, now
     with folder_lock(args.out):
         train = tuning_problem(tc, tc.train_variants, args.seed, config)
         held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)
@@ -177,7 +178,7 @@ def _tune(args) -> int:
         start = jax.tree.map(lambda x: x[0], train.cases.gains)
         print(f"held-out comparison: {tc.heldout_variants} variants, {tc.heldout_horizon:g} s",
               flush=True)  # fmt: skip
-        rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon)
+        rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon, tc.sweep)
         text = tune_report(rows, tc, tuned, start, seconds)
         # every file once everything is computed: no new gains beside an old report
         save_gains(os.path.join(args.out, "gains.json"), tuned, tc.controller, tc.gains)

@@ -224,3 +224,63 @@ def test_the_cli_refuses_a_bad_arm_table_in_one_line(panda_loop, tmp_path, capsy
     assert len(lines) == 1 and lines[0].startswith(f"jaxarm {command}: error: "), err
     assert "joint 'panda_finger_joint1' on the chain is prismatic" in err
     assert not (tmp_path / "out").exists()
+
+
+TUNE = """
+[tune]
+variants = "panda.toml"
+controller = 4
+gains = ["k_r", "c1"]
+iterations = 1
+train_variants = 2
+heldout_variants = 2
+horizon = 0.5
+heldout_horizon = 1.0
+"""
+
+
+def tune_files(arm, folder):
+    (folder / "panda.toml").write_text(sweep_text(arm))
+    (folder / "tune.toml").write_text(TUNE)
+    return str(folder / "tune.toml")
+
+
+def test_tuning_draws_its_variants_on_the_configs_arm_and_path(panda_loop, tmp_path):
+    """The tuning loss rolls out the variants config's arm along its path: the same
+    reference as a sweep of it, the same plants, each run what it gives alone."""
+    tc = ja.tuning.load_tune_config(tune_files(panda_loop[0], tmp_path))
+    scene = tc.sweep.scene
+    assert not scene.is_paper and tc.sweep.sim.path_duration == 3.0
+    config = ja.tuning.tuning_config(tc.horizon, tc.sweep.sim.path_duration)
+    problem = ja.tuning.tuning_problem(tc, 2, 0, config)
+    nominal = scene.arm(jnp.float64).replace(current_speed=0.0, current_heading=0.0)
+    jax.tree.map(np.testing.assert_array_equal, problem.reference,
+                 scene.reference(nominal, config))  # fmt: skip
+    assert problem.cases.dilation0.shape[-2] == 7 and problem.arm.batch_shape == (2,)
+    raw = ja.tuning.gains_to_raw(jax.tree.map(lambda x: x[0], problem.cases.gains), tc.gains)
+    metrics = jax.jit(ja.tuning.batch_metrics, static_argnums=2)(raw, problem, config)
+    one = lambda tree: jax.tree.map(lambda x: x[1], tree)
+    alone = ja.simulate_jit(one(problem.arm), one(problem.cases), problem.reference, config,
+                            problem.model_arm)  # fmt: skip
+    np.testing.assert_allclose(metrics.e_t[1], alone.metrics.e_t, rtol=1e-9)
+
+
+def test_a_tune_config_whose_variants_have_a_bad_arm_is_refused_when_read(panda_loop, tmp_path):
+    config = tune_files(panda_loop[0], tmp_path)
+    variants = tmp_path / "panda.toml"
+    variants.write_text(variants.read_text().replace('"panda_link8"', '"panda_finger"'))
+    message = r"tune\.variants: .*panda\.toml: arm\.urdf: URDF has no link"
+    with pytest.raises(ValueError, match=message) as err:
+        ja.tuning.load_tune_config(config)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.long
+def test_jaxarm_tune_runs_on_an_arm_and_path_of_its_own(panda_loop, tmp_path, capsys):
+    from jaxarm.cli import main
+
+    config = tune_files(panda_loop[0], tmp_path)
+    code = main(["tune", config, "--out", str(tmp_path / "out")])
+    assert code == 0, capsys.readouterr().err
+    gains = ja.tuning.load_gains(str(tmp_path / "out" / "gains.json"))
+    assert gains.controller == 4 and np.isfinite(float(gains.gains.k_r))

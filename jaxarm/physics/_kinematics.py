@@ -144,7 +144,8 @@ class IKResult(NamedTuple):
 
     Attributes:
         q: (n,) joint angles, rad.
-        residual: () norm of `pose_error` at q (m and rad mixed).
+        residual: () norm of `pose_error` at q (m and rad mixed), or of the position
+            error alone (m) for a position-only solve.
     """
 
     q: jax.Array
@@ -158,30 +159,36 @@ def inverse_kinematics(
     *,
     iterations: int = 30,
     damping: float = 1e-3,
+    position_only: bool = False,
 ) -> IKResult:
-    """Damped Newton (Levenberg-Marquardt with fixed damping) on the full pose.
+    """Damped Newton (Levenberg-Marquardt with fixed damping) on the full pose, or on
+    the position alone.
 
     A fixed iteration count keeps it a scan: it jits, vmaps and differentiates.
 
     Args:
         arm: the arm.
-        target_pose: (4, 4) desired end-effector pose.
+        target_pose: (4, 4) desired end-effector pose (its rotation unused when
+            `position_only`).
         q_init: (n,) starting guess.
         iterations: Newton steps (static).
         damping: lambda in dq = J^T (J J^T + lambda^2 I)^-1 e.
+        position_only: static; True to solve for the position and leave the orientation
+            free (an arm of fewer than six joints cannot hold a full pose).
 
     Returns:
         `IKResult` with the solution and its residual.
     """
+    rows = 3 if position_only else 6
 
     def newton(q, _):
         frames = link_frames(arm, q)
-        jac = end_effector_jacobian(arm, frames)
-        err = pose_error(end_effector_pose(arm, frames), target_pose)
-        lhs = jac @ jac.T + damping**2 * jnp.eye(6, dtype=q.dtype)
+        jac = end_effector_jacobian(arm, frames)[:rows]
+        err = pose_error(end_effector_pose(arm, frames), target_pose)[:rows]
+        lhs = jac @ jac.T + damping**2 * jnp.eye(rows, dtype=q.dtype)
         return q + jac.T @ jnp.linalg.solve(lhs, err), None
 
     with jax.named_scope("inverse_kinematics"):
         q, _ = jax.lax.scan(newton, q_init, None, length=iterations)
-        residual = jnp.linalg.norm(pose_error(forward_kinematics(arm, q), target_pose))
-        return IKResult(q, residual)
+        error = pose_error(forward_kinematics(arm, q), target_pose)[:rows]
+        return IKResult(q, jnp.linalg.norm(error))

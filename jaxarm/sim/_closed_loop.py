@@ -168,12 +168,13 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
     The surface integrals start at 0, except ∫sig(θ̇_e)^α₂ at θ_e(0) when
     `case.literal_pid` (Eq. (36) as printed)."""
     dtype = arm.dtype
+    position = reference.initial_position + case.initial_offset
+    free = reference.rotation is None  # a position-only task (see `make_reference`)
+    rotation = jnp.eye(3, dtype=dtype) if free else reference.rotation
     start = inverse_kinematics(
-        arm,
-        pose_matrix(reference.rotation, reference.initial_position + case.initial_offset),
-        reference.initial_guess,
-        iterations=40,
-    )
+        arm, pose_matrix(rotation, position), reference.initial_guess, iterations=40,
+        position_only=free,
+    )  # fmt: skip
     zeros = zeros_like_carry(start.q)  # batched like q (see _carry)
     n, m = case.dilation0.shape
     net = Wavelet(

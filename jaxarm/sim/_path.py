@@ -200,26 +200,41 @@ def cartesian_reference(path: Path, times, horizon, law: str = "quintic"):
 
 
 def _resolve(jac: jax.Array, twist: jax.Array) -> jax.Array:
-    """Joint rates for an end-effector twist: J⁻¹ twist on a 6-joint arm, the
-    minimum-norm Jᵀ (J Jᵀ)⁻¹ twist on a redundant one (more joints than six)."""
+    """Joint rates for an end-effector twist (or velocity, for a position-only task):
+    J⁻¹ twist where J is square, the minimum-norm Jᵀ (J Jᵀ)⁻¹ twist on a redundant arm
+    (more joints than task rows)."""
     if jac.shape[-1] == jac.shape[-2]:
         return jnp.linalg.solve(jac, twist)
     return jac.T @ jnp.linalg.solve(jac @ jac.T, twist)
 
 
+def _target(rotation, position):
+    """The IK target: the pose, or for a position-only task (rotation None) the position
+    with any rotation (unused)."""
+    if rotation is None:
+        return pose_matrix(jnp.eye(3, dtype=position.dtype), position)
+    return pose_matrix(rotation, position)
+
+
 @jax.jit
 def _joint_reference(arm, rotation, q_start, positions, velocities, accelerations):
+    free = rotation is None  # position only: the orientation follows
+
     def solve(q_prev, x):
-        result = inverse_kinematics(arm, pose_matrix(rotation, x), q_prev, iterations=4)
+        result = inverse_kinematics(
+            arm, _target(rotation, x), q_prev, iterations=4, position_only=free
+        )
         return result.q, result
 
     _, ik = jax.lax.scan(solve, q_start, positions)
+    rows = 3 if free else 6
 
     def rates(q, v, a):
-        jac = geometric_jacobian(arm, q)
-        twist = jnp.concatenate([v, jnp.zeros_like(v)])
+        jac = geometric_jacobian(arm, q)[:rows]
+        twist = jnp.concatenate([v, jnp.zeros_like(v)])[:rows]
         qd = _resolve(jac, twist)
-        accel = jnp.concatenate([a, jnp.zeros_like(a)]) - jacobian_dot_qdot(arm, q, qd)
+        accel = jnp.concatenate([a, jnp.zeros_like(a)])[:rows]
+        accel = accel - jacobian_dot_qdot(arm, q, qd)[:rows]
         return qd, _resolve(jac, accel)
 
     qd, qdd = jax.vmap(rates)(ik.q, velocities, accelerations)
@@ -262,29 +277,49 @@ def desired_motion(
         path: the path.
         times: (T,) increasing sample times, s.
         horizon: time at which the path ends, s.
-        rotation: (3, 3) fixed desired end-effector orientation.
+        rotation: (3, 3) fixed desired end-effector orientation, or None: the position
+            alone is tracked (`check_task`).
         q_guess: (n,) IK start for the first sample.
         law: time law, see `time_law`.
 
     Returns:
         `Desired` at the samples.
     """
+    check_task(arm, rotation)
     times = jnp.asarray(times, arm.dtype)
-    rotation = jnp.asarray(rotation, arm.dtype)
+    rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
     x, v, a = jax.jit(cartesian_reference, static_argnums=(3,))(path, times, horizon, law)
     guess = _guess(arm, q_guess)
-    first = jax.jit(inverse_kinematics)(arm, pose_matrix(rotation, x[0]), guess)
+    solve = jax.jit(inverse_kinematics, static_argnames="position_only")
+    first = solve(arm, _target(rotation, x[0]), guess, position_only=rotation is None)
     q, qd, qdd, residual = _joint_reference(arm, rotation, first.q, x, v, a)
     return Desired(x, v, q, qd, qdd, residual)
+
+
+def check_task(arm: Arm, rotation) -> None:
+    """Raises ValueError unless the arm can follow the task: a full pose (a rotation
+    given) needs six joints or more; rotation None tracks the position alone (three
+    joints or more)."""
+    n = arm.num_joints
+    if rotation is not None and n < 6:
+        raise ValueError(
+            f"an arm of {n} joints cannot hold a full pose along a path: give rotation=None "
+            "to track the position alone"
+        )
+    if n < 3:
+        raise ValueError(f"an arm of {n} joints cannot follow a point in space (3 needed)")
 
 
 def initial_configuration(
     arm: Arm, position=PAPER_INITIAL_POSITION, rotation=PAPER_ORIENTATION, q_guess=None
 ):
-    """IK for the initial end-effector position with the desired orientation."""
+    """IK for the initial end-effector position with the desired orientation (None:
+    the position alone)."""
+    check_task(arm, rotation)
     guess = _guess(arm, q_guess)
-    pose = pose_matrix(jnp.asarray(rotation, arm.dtype), jnp.asarray(position, arm.dtype))
-    return inverse_kinematics(arm, pose, guess)
+    rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
+    pose = _target(rotation, jnp.asarray(position, arm.dtype))
+    return inverse_kinematics(arm, pose, guess, position_only=rotation is None)
 
 
 def ik_tolerance(dtype) -> float:
@@ -300,7 +335,8 @@ class Reference(NamedTuple):
         time: (2N+1,) s.
         position: (2N+1, 3) desired end-effector position, m.
         q, qd, qdd: (2N+1, n) desired joint motion.
-        rotation: (3, 3) desired end-effector orientation.
+        rotation: (3, 3) desired end-effector orientation, or None: the position alone
+            is tracked.
         initial_position: (3,) initial end-effector position, m.
         initial_guess: (n,) IK start for the initial configuration.
         made_for: (5,) what it was sampled for (`reference_stamp`): step, horizon,
@@ -313,7 +349,7 @@ class Reference(NamedTuple):
     q: jax.Array
     qd: jax.Array
     qdd: jax.Array
-    rotation: jax.Array
+    rotation: jax.Array | None
     initial_position: jax.Array
     initial_guess: jax.Array
     made_for: jax.Array
@@ -335,7 +371,8 @@ def make_reference(
         arm: the arm whose kinematics the controller uses.
         config: the run's settings.
         path: the path (default: the paper's ABCDEFGHI).
-        rotation: (3, 3) desired orientation, held along the path.
+        rotation: (3, 3) desired orientation, held along the path; None to track the
+            position alone, the orientation left free (an arm of 3 to 5 joints needs it).
         initial_position: (3,) initial end-effector position, m.
         initial_guess_deg: (n,) IK start for the path's first point, degrees
             (default: the notes' configuration on a 6-joint arm, zeros on others).
@@ -384,7 +421,7 @@ def make_reference(
         q=desired.q,
         qd=desired.qd,
         qdd=desired.qdd,
-        rotation=jnp.asarray(rotation, arm.dtype),
+        rotation=None if rotation is None else jnp.asarray(rotation, arm.dtype),
         initial_position=jnp.asarray(initial_position, arm.dtype),
         initial_guess=jnp.asarray(guess, arm.dtype),
         made_for=jnp.asarray(reference_stamp(config), arm.dtype),

@@ -17,11 +17,9 @@ import numpy as np
 from ..base._enums import Schedule
 from ..base._files import read_toml
 from ..control._cases import CASE_NAMES, DEFINING_GAINS, paper_case
-from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
-from ..sim._path import make_reference
-from ..variants._config import load_sweep_config
+from ..variants._config import SweepConfig, load_sweep_config
 from ..variants._validate import (
     controller,
     non_negative_int,
@@ -47,10 +45,12 @@ class TuneConfig(NamedTuple):
         clip_norm: global-norm clipping of the raw gradient.
         train_variants, heldout_variants: variants trained on and held out.
         heldout_seed_offset: the held-out variants use seed + this.
-        horizon: training rollouts, s (of the paper's 1000 s scenario).
+        horizon: training rollouts, s (of the variants config's path: the paper's
+            1000 s scenario, or its own [arm] and [path] over its `path_duration`).
         heldout_horizon: report rollouts, s.
         variants: path of the sweep config the variants are drawn from.
         weights: `LossWeights`.
+        sweep: that sweep config, read and checked (its arm, path and path duration).
     """
 
     controller: int
@@ -66,6 +66,7 @@ class TuneConfig(NamedTuple):
     heldout_horizon: float
     variants: str | None
     weights: LossWeights
+    sweep: SweepConfig | None = None
 
 
 DEFAULTS = dict(
@@ -127,13 +128,17 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
     if not isinstance(t["variants"], str) or not t["variants"]:
         raise ValueError("tune.variants must name a sweep config to draw variants from")
     t["variants"] = os.path.join(os.path.dirname(os.path.abspath(source)), t["variants"])
+    try:
+        sweep = load_sweep_config(t["variants"])  # its arm and path, checked now
+    except ValueError as err:
+        raise ValueError(f"tune.variants: {err}") from None
     for key in ("horizon", "heldout_horizon"):  # the rollouts, checked now, not after training
         try:
-            SimConfig(horizon=t[key], path_duration=PAPER_DURATION)
+            SimConfig(horizon=t[key], path_duration=sweep.sim.path_duration)
         except ValueError as err:
             raise ValueError(f"tune.{key}: {err}") from None
     weights = LossWeights(**{k: non_negative_number(f"loss.{k}", v) for k, v in loss.items()})
-    return TuneConfig(**{**t, "gains": tuple(t["gains"]), "weights": weights})
+    return TuneConfig(**{**t, "gains": tuple(t["gains"]), "weights": weights, "sweep": sweep})
 
 
 def load_tune_config(path: str) -> TuneConfig:
@@ -145,22 +150,25 @@ def load_tune_config(path: str) -> TuneConfig:
     return read_toml(path, "tune config", parse_tune_config)
 
 
-def tuning_config(horizon: float) -> SimConfig:
-    """The rollout tuning trains on: the first `horizon` s of the paper's 1000 s scenario,
-    smoothed laws and metrics, no records."""
-    return SimConfig(horizon=horizon, path_duration=PAPER_DURATION, record=False, smooth=True)
+def tuning_config(horizon: float, path_duration: float = PAPER_DURATION) -> SimConfig:
+    """The rollout tuning trains on: the first `horizon` s of a path timed over
+    `path_duration` (default the paper's 1000 s scenario), smoothed laws and metrics,
+    no records."""
+    return SimConfig(horizon=horizon, path_duration=path_duration, record=False, smooth=True)
+
+
+def tune_config_sweep(tc: TuneConfig) -> SweepConfig:
+    """The sweep config `tc` draws its variants from."""
+    return tc.sweep if tc.sweep is not None else load_sweep_config(tc.variants)
 
 
 def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:
     """`count` variants of the tuned controller, drawn from `tc.variants` with `seed`,
-    on the paper's path sampled for `config`."""
-    sweep = load_sweep_config(tc.variants)._replace(controllers=(tc.controller,), variants=count)
-    if not sweep.scene.is_paper:
-        raise ValueError(
-            f"{tc.variants}: tuning runs on the paper's arm and path; a variants config "
-            "with an [arm] or [path] of its own is for sweeps and worst-case searches"
-        )
-    batch = variant_batch(make_variants(sweep, seed), np.arange(count))
+    on its arm and path (the paper's unless it has an [arm] or [path]) sampled for
+    `config` (whose `path_duration` should be the variants config's)."""
+    sweep = tune_config_sweep(tc)._replace(controllers=(tc.controller,), variants=count)
+    variants = make_variants(sweep, seed)
+    batch = variant_batch(variants, np.arange(count))
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
-    reference = make_reference(paper_arm(), config)
+    reference = sweep.scene.reference(variants.arm, config)
     return TuneProblem(as_jax(batch.arm), as_jax(batch.cases), reference, as_jax(batch.model_arm))

@@ -11,23 +11,32 @@ from ..io._report import markdown_table
 from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig, simulate_batch
 from ..sim._path import make_reference
+from ..variants._config import SweepConfig
 from ._config import TuneConfig
 from ._tune import TuneHistory, TuneProblem
 
 
-def compare_gains(problem: TuneProblem, gain_sets: dict, horizon: float) -> dict:
+def compare_gains(
+    problem: TuneProblem, gain_sets: dict, horizon: float, sweep: SweepConfig | None = None
+) -> dict:
     """Metrics of the problem's variants under each gain set, as deployed (sat as printed).
 
     Args:
-        problem: the variants (the paper's path is resampled for `horizon`).
+        problem: the variants (their path is resampled for `horizon`).
         gain_sets: label -> unbatched `Gains`.
-        horizon: rollout length, s, of the paper's 1000 s scenario.
+        horizon: rollout length, s.
+        sweep: the variants config, for its arm, path and path duration (default: the
+            paper's arm and 1000 s scenario).
 
     Returns:
         label -> `Metrics` field -> (variants,) NumPy array.
     """
-    config = SimConfig(horizon=horizon, record=False)  # path over the paper's 1000 s
-    reference = make_reference(paper_arm(), config)
+    if sweep is None:
+        config = SimConfig(horizon=horizon, record=False)  # path over the paper's 1000 s
+        reference = make_reference(paper_arm(), config)
+    else:
+        config = SimConfig(horizon=horizon, path_duration=sweep.sim.path_duration, record=False)
+        reference = sweep.scene.reference(sweep.scene.arm(problem.reference.q.dtype), config)
     cases = problem.cases
     rows = {}
     for label, gains in gain_sets.items():

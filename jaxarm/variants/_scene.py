@@ -14,7 +14,7 @@ may name an arm and a path::
       { arc = { centre = [0.57, 0.05, 0.52], start = [0.57, 0.0, 0.52], normal = [0, 0, 1],
                 sweep = 1.5707963 } },
     ]
-    rotation = [[1, 0, 0], [0, -1, 0], [0, 0, -1]]  # held along the path
+    rotation = [[1, 0, 0], [0, -1, 0], [0, 0, -1]]  # held along the path ("free": position)
     initial_position = [0.47, 0.0, 0.52]   # default: the path's start
     initial_guess_deg = [0, -17, 0, -126, 0, 115, 46]
 
@@ -43,6 +43,7 @@ from ._validate import unknown
 
 ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
 PATH_KEYS = ("segments", "rotation", "initial_position", "initial_guess_deg")
+FREE_ROTATION = "free"  # [path].rotation: the orientation left free, the position tracked
 _CYLINDER_KEYS = ("start", "end", "diameter")
 _CYLINDER_OPTIONS = ("drag_coefficient", "added_mass_coefficient", "flooded")
 
@@ -237,15 +238,21 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
         except ValueError as err:
             raise ValueError(f"path.segments: {err}") from None
         rotation = path_table.get("rotation", [list(r) for r in PAPER_ORIENTATION])
-        rows = (
-            [_vector(f"path.rotation[{i}]", r, 3) for i, r in enumerate(rotation)]
-            if isinstance(rotation, list) and len(rotation) == 3
-            else None
-        )
-        if rows is None:
-            raise ValueError(f"path.rotation must be 3 rows of 3 numbers, got {rotation!r}")
-        if improper_rotations(np.asarray(rows)[None]):
-            raise ValueError("path.rotation is not a proper rotation matrix")
+        if rotation == FREE_ROTATION:  # the position alone is tracked
+            rows = None
+        else:
+            rows = (
+                [_vector(f"path.rotation[{i}]", r, 3) for i, r in enumerate(rotation)]
+                if isinstance(rotation, list) and len(rotation) == 3
+                else None
+            )
+            if rows is None:
+                raise ValueError(
+                    f"path.rotation must be 3 rows of 3 numbers or {FREE_ROTATION!r}, "
+                    f"got {rotation!r}"
+                )
+            if improper_rotations(np.asarray(rows)[None]):
+                raise ValueError("path.rotation is not a proper rotation matrix")
         first = segments[0]
         start = path_table.get(
             "initial_position", list(first[1] if first[0] == "line" else first[2])
