@@ -114,8 +114,9 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
     assert events.compiled == []  # a new sink, no compile
     step = ja.sim.PROGRESS_EVERY * config.record_interval
     assert first == second == pytest.approx([step, 2 * step])  # every 100 records of 0.05 s
-    for a, b in zip(quiet, loud, strict=True):
-        np.testing.assert_array_equal(a, b)  # reporting changes nothing
+    # Reporting changes nothing but the program: XLA may fuse the two differently, and so
+    # round differently (1e-14 after 10 s under the suite's flags).
+    tree_allclose(loud, quiet, rtol=1e-12, atol=1e-300)
     with pytest.raises(ValueError, match="progress must be callable"):
         ja.simulate_batch(arm, cases, reference, config, progress="bar")
 

@@ -526,5 +526,9 @@ def test_every_parameter_reaches_its_target_and_nothing_else(name):
             if (side, path) not in touched:
                 if path == "initial_offset" and name.startswith("initial_offset_"):
                     continue  # the other two components are checked by their own rows
+                if path == "current_draws":  # a varying current: the variant's own realization
+                    draws = ja.variants._distributions.current_realizations(0, 1, new.shape[-1])
+                    np.testing.assert_array_equal(new, draws)
+                    continue
                 np.testing.assert_array_equal(new, old, err_msg=f"{name} moved {side}.{path}")
     assert batch.values[name].tolist() == [value]

@@ -153,20 +153,33 @@ def test_to_urdf_writes_the_dry_links_and_says_what_it_left_out():
     assert relative_error(a.mass, b.mass) < 1e-13
 
 
-def test_toml_cylinders_take_their_own_coefficients_and_flooding(tmp_path):
-    from jaxarm.variants._scene import parse_scene
-
+def panda_scene(cylinders: str) -> str:
+    """A sweep config's [arm] (the Panda, these cylinder tables) and a short [path]."""
     path, tip = PANDA
-    text = f"""
+    return f"""
 [arm]
 urdf = "{robot_file(path)}"
 tip = "{tip}"
+{cylinders}
+[path]
+segments = [{{ line = {{ start = [0.4, 0, 0.4], end = [0.45, 0, 0.4] }} }}]
+"""
 
+
+LINK2 = """
 [[arm.cylinders.panda_link2]]
 start = [0, 0, 0]
 end = [0, -0.3, 0]
 diameter = 0.1
-drag_coefficient = 1.3
+"""
+
+
+def test_toml_cylinders_take_their_own_coefficients_and_flooding(tmp_path):
+    from jaxarm.variants._scene import parse_scene
+
+    text = panda_scene(
+        LINK2
+        + """drag_coefficient = 1.3
 flooded = true
 
 [[arm.cylinders.panda_link4]]
@@ -174,10 +187,8 @@ start = [0, 0, -0.1]
 end = [0, 0, 0.1]
 diameter = 0.1
 added_mass_coefficient = 0.5
-
-[path]
-segments = [{{ line = {{ start = [0.4, 0, 0.4], end = [0.45, 0, 0.4] }} }}]
 """
+    )
     scene = parse_scene(tomllib.loads(text), str(tmp_path / "study.toml"))
     arm = scene.arm(jnp.float64)
     assert arm.cylinder_flooded == (True, False)
@@ -196,18 +207,7 @@ segments = [{{ line = {{ start = [0.4, 0, 0.4], end = [0.45, 0, 0.4] }} }}]
 def test_bad_cylinder_options_are_refused_naming_them(tmp_path, extra, message):
     from jaxarm.variants._scene import parse_scene
 
-    path, tip = PANDA
-    text = f"""
-[arm]
-urdf = "{robot_file(path)}"
-tip = "{tip}"
-
-[[arm.cylinders.panda_link2]]
-start = [0, 0, 0]
-end = [0, -0.3, 0]
-diameter = 0.1
-{extra}
-"""
+    text = panda_scene(LINK2 + extra + "\n")
     with pytest.raises(ValueError, match=message) as err:
         parse_scene(tomllib.loads(text), str(tmp_path / "study.toml"))
     assert "\n" not in str(err.value)
