@@ -1,6 +1,10 @@
 """Several processes, one sweep: two processes on this machine (jax.distributed over
 localhost, gloo collectives, 2 fake CPU devices each) against one process.
 
+The sweep is sweeps/smoke.toml with its link diameter pinned to a grid of 0.192 m (a plant
+past RK4's stability at 0.01 s, whose runs are re-run at a quarter step) and 0.2 m, so the
+layouts must agree on the confirmed runs too.
+
 Each test starts real `jaxarm sweep` processes; the compiles use XLA optimisation level 0
 (as the notebook tests do) to keep the file short.
 """
@@ -22,6 +26,17 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMOKE = os.path.join(ROOT, "sweeps", "smoke.toml")
 SIZE = ["--variants", "2", "--chunk", "4"]  # 8 runs in 2 chunks
 PARAMETERS = ("variant", "controller", "diverged", *ja.sweep.load_sweep_config(SMOKE).params)
+THIN = 'link_diameter = { dist = "grid", values = [0.192, 0.2] }'
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory):
+    """smoke.toml with the thin-link variant pinned (see the module docstring)."""
+    text = open(SMOKE).read()
+    line = next(x for x in text.splitlines() if x.startswith("link_diameter"))
+    path = tmp_path_factory.mktemp("config") / "thin.toml"
+    path.write_text(text.replace(line, THIN))
+    return str(path)
 
 
 def free_port() -> int:
@@ -30,8 +45,8 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subprocess.Popen:
-    argv = [sys.executable, "-m", "jaxarm", "sweep", SMOKE, *SIZE, "--out", str(out), *extra]
+def sweep(out, config, *extra, devices=2, process=None, port=None, count=2) -> subprocess.Popen:
+    argv = [sys.executable, "-m", "jaxarm", "sweep", config, *SIZE, "--out", str(out), *extra]
     if process is not None:
         argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
                  "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
@@ -43,10 +58,11 @@ def sweep(out, *extra, devices=2, process=None, port=None, count=2) -> subproces
                             stderr=subprocess.STDOUT, text=True)  # fmt: skip
 
 
-def pair(out, *extra, seeds=("0", "0")):
+def pair(out, config, *extra, seeds=("0", "0")):
     port = free_port()
     return [
-        sweep(out, "--seed", seed, *extra, process=i, port=port) for i, seed in enumerate(seeds)
+        sweep(out, config, "--seed", seed, *extra, process=i, port=port)
+        for i, seed in enumerate(seeds)
     ]
 
 
@@ -56,11 +72,13 @@ def finish(processes, timeout=600):
 
 
 @pytest.fixture(scope="module")
-def one_process(tmp_path_factory):
+def one_process(tmp_path_factory, config):
     out = tmp_path_factory.mktemp("one") / "sweep"
-    codes, outputs = finish([sweep(out)])
+    codes, outputs = finish([sweep(out, config)])
     assert codes == [0], outputs[0]
-    return ja.io.read_variants_csv(str(out / "variants.csv"))
+    table = ja.io.read_variants_csv(str(out / "variants.csv"))
+    assert sorted(set(np.asarray(table["link_diameter"]).tolist())) == [0.192, 0.2]
+    return table
 
 
 def assert_same_table(table, expected):
@@ -73,12 +91,12 @@ def assert_same_table(table, expected):
                                        err_msg=name)  # fmt: skip
 
 
-def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process):
+def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process, config):
     # Both chunks come from pairs of processes: the first from a pair killed right after
     # writing it, the second from the pair restarted on the same folder, which must
     # compute only what is missing and end with the one-process table.
     out = tmp_path / "sweep"
-    processes = pair(out)
+    processes = pair(out, config)
     chunks = out / "chunks"
     deadline = time.monotonic() + 600
     while not (chunks.is_dir() and any(chunks.glob("runs-*.npz"))):  # not a .tmp- file
@@ -92,14 +110,14 @@ def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process):
     for extra in files[1:]:  # in case the second chunk landed before the kill
         extra.unlink()
     (out / "variants.csv").unlink(missing_ok=True)
-    codes, outputs = finish(pair(out))
+    codes, outputs = finish(pair(out, config))
     assert codes == [0, 0], outputs
     assert "4 runs computed" in outputs[0] and "4 read back" in outputs[0]
     assert_same_table(ja.io.read_variants_csv(str(out / "variants.csv")), one_process)
 
 
-def test_a_process_with_another_seed_is_refused_by_both(tmp_path):
-    codes, outputs = finish(pair(tmp_path / "sweep", seeds=("0", "1")))
+def test_a_process_with_another_seed_is_refused_by_both(tmp_path, config):
+    codes, outputs = finish(pair(tmp_path / "sweep", config, seeds=("0", "1")))
     assert codes == [2, 2], outputs
     for text in outputs:
         # Gloo's C++ log shares the pipe and may split a line around ours, so search the
@@ -108,3 +126,15 @@ def test_a_process_with_another_seed_is_refused_by_both(tmp_path):
         assert len(errors) == 1 and errors[0].startswith("process(es) [1] "), text
         assert "Traceback" not in text
     assert not (tmp_path / "sweep").exists()
+
+
+def test_eight_devices_equal_two(tmp_path, one_process, config):
+    """The same sweep sharded over 8 fake devices in one process: the runs past RK4's
+    stability at 0.01 s (the 0.192 m plant, case 1) were re-run at a quarter step and
+    agree with the 2-device table as every other run does."""
+    out = tmp_path / "sweep"
+    codes, outputs = finish([sweep(out, config, devices=8)])
+    assert codes == [0], outputs[0]
+    table = ja.io.read_variants_csv(str(out / "variants.csv"))
+    assert np.asarray(table["integration_limit"]).any()  # the confirmation ran
+    assert_same_table(table, one_process)
