@@ -283,6 +283,7 @@ def test_jaxarm_tune_runs_on_an_arm_and_path_of_its_own(panda_loop, tmp_path, ca
     code = main(["tune", config, "--out", str(tmp_path / "out")])
     assert code == 0, capsys.readouterr().err
     gains = ja.tuning.load_gains(str(tmp_path / "out" / "gains.json"))
-    assert gains.controller == 4 and set(gains.gains) == {"k_r", "c1"}
-    assert all(np.isfinite(v) and v > 0 for v in gains.gains.values())
+    tuned = gains.gains  # every gain of the case; the two tuned ones moved from their start
+    assert gains.controller == 4 and tuned["k_r"] != K_R and tuned["c1"] != 9.0
+    assert np.isfinite(tuned["k_r"]) and np.isfinite(tuned["c1"]) and tuned["k_r"] > 0
     assert (tmp_path / "out" / "report.md").is_file()
