@@ -3,6 +3,8 @@
 The check against central differences is in test_gradient_check.py.
 """
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -16,8 +18,16 @@ NAMES = ja.tuning.TUNABLE_GAINS
 UNIT_INTERVAL = [n for n in NAMES if ja.GAIN_DOMAINS[n] == ja.GAIN_DOMAINS["alpha1"]]
 
 
-def test_gradient_is_finite_over_random_variants(arm, tuning_setup):
+@pytest.mark.parametrize(
+    "integrator",
+    ["rk4", pytest.param("bosh3", marks=pytest.mark.long)],  # the adaptive pair: a long compile
+)
+def test_gradient_is_finite_over_random_variants(arm, tuning_setup, integrator):
     config, reference = tuning_setup(1.0)
+    if integrator != "rk4":  # reverse mode through a bounded scan of each interval's steps
+        config = dataclasses.replace(
+            config, integrator=integrator, differentiable=True, max_evaluations=64
+        )
     rng = np.random.default_rng(0)
     on_path = jnp.asarray(ja.paper_path().point(jnp.asarray(0.0)) - reference.initial_position)
     cases = []
