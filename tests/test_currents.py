@@ -56,7 +56,7 @@ def test_a_current_is_the_arm_moving_the_other_way_in_still_water():
     w, v = (jnp.asarray(rng.normal(size=(6, 3))) for _ in range(2))
     frames = ja.link_frames(arm, jnp.asarray(rng.uniform(-2, 2, 6)))
     water = jnp.einsum("lji,j->li", frames[:, :3, :3], arm.current_velocity)  # Rᵀu per link
-    moving = rec._drag_wrench(sp.cylinders, sp.cylinder_link, w, v, (water, None))
+    moving = rec._drag_wrench(sp.cylinders, sp.cylinder_link, w, v, rec._Water(water, None, None))
     shifted = rec._drag_wrench(sp.cylinders, sp.cylinder_link, w, v - water)
     tree_allclose(moving, shifted, rtol=1e-13, atol=1e-12)
 

@@ -107,7 +107,7 @@ def _drag(
     vb = jnp.einsum("kij,j->ki", cyl.slope, qd)  # already normal to the axis
     vn = va[:, None, :] + xi[None, :, None] * vb[:, None, :]  # (K, P, 3)
     law = current_law(arm)
-    push = None
+    push = None  # (K, P, 3) the accelerating current's strip forces, weighted
     if law is not None and not still:
         current, accel = law.at(jnp.zeros((), qd.dtype) if t is None else t)
         z = cyl.start_z[:, None] + xi[None, :] * cyl.span_z[:, None]  # (K, P)
@@ -120,10 +120,7 @@ def _drag(
         if accel is not None:
             normal = accel[None, :] - (cyl.axis @ accel)[:, None] * cyl.axis  # (K, 3)
             mass = arm.fluid_density * geo.volume * (1 + arm.added_mass_coefficient)
-            f = -(mass[:, None] * w * factor)[..., None] * normal[:, None, :]  # (K, P, 3)
-            push = jnp.einsum("kij,ki->j", cyl.start, jnp.sum(f, axis=1)) + jnp.einsum(
-                "kij,ki->j", cyl.slope, jnp.einsum("p,kpi->ki", xi, f)
-            )
+            push = -(mass[:, None] * w * factor)[..., None] * normal[:, None, :]
     coef = 0.5 * arm.fluid_density * arm.drag_coefficient * arm.cylinder_diameter * geo.length
     force = (
         coef[:, None, None]
@@ -131,10 +128,11 @@ def _drag(
         * vn
         * w[None, :, None]
     )
+    if push is not None:
+        force = force + push
     f0 = jnp.sum(force, axis=1)  # ∫ f dξ
     f1 = jnp.einsum("p,kpi->ki", xi, force)  # ∫ ξ f dξ
-    drag = jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
-    return drag if push is None else drag + push
+    return jnp.einsum("kij,ki->j", cyl.start, f0) + jnp.einsum("kij,ki->j", cyl.slope, f1)
 
 
 def _morison_velocity(arm: Arm, q: jax.Array, qd: jax.Array) -> jax.Array:

@@ -301,10 +301,7 @@ def make_arm(
         if current_speed is None:
             raise ValueError("Arm.current_variation given without current_speed")
         if current_draws is None:
-            modes = DEFAULT_CURRENT_MODES if current_modes is None else current_modes
-            if isinstance(modes, bool) or not isinstance(modes, int | np.integer) or modes < 1:
-                raise ValueError(f"Arm.current_modes must be a positive integer, got {modes!r}")
-            current_draws = current_draws_of(0 if current_seed is None else current_seed, modes)
+            current_draws = _seeded_draws(current_seed, current_modes)
         elif current_seed is not None or current_modes is not None:
             raise ValueError("Arm.current_draws given with current_seed or current_modes")
         draws_shape = np.shape(current_draws)
@@ -498,9 +495,14 @@ def _current_profile(profile) -> tuple[tuple[float, float], ...] | None:
 _VARIATION_FIELDS = ("current_time_constant", "current_bandwidth", "current_draws")
 
 
-def current_draws_of(seed, modes: int) -> np.ndarray:
+def _seeded_draws(seed, modes) -> np.ndarray:
+    """`current_draws(seed, modes)` with make_arm's defaults (seed 0, 32 modes), checked."""
+    seed = 0 if seed is None else seed
+    modes = DEFAULT_CURRENT_MODES if modes is None else modes
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"Arm.current_seed must be a non-negative integer, got {seed!r}")
+    if isinstance(modes, bool) or not isinstance(modes, int | np.integer) or modes < 1:
+        raise ValueError(f"Arm.current_modes must be a positive integer, got {modes!r}")
     return current_draws(int(seed), int(modes))
 
 

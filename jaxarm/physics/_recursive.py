@@ -88,9 +88,8 @@ def _drag_wrench(cyl: Cylinders, links, w, v, current=None):
     (ω x span is already normal to the axis), and the moment of the point forces is
     start x Σ f_i + span x Σ ξ_i f_i: no cross product per point.
 
-    current: None (still water), or (c, factor): c (n, 3) the current in each link's
-    frame and factor None (uniform) or (K, P) its depth factor at each Gauss point;
-    the drag is then on the velocity relative to the water, v_n - P c factor.
+    current: None (still water), or the `_Water` around the links: the drag is then
+    on the velocity relative to the water, v_n - P c factor.
     """
     n = w.shape[0]
     w, v = _per_cylinder(w, links), _per_cylinder(v, links)  # (K, 3)
@@ -100,8 +99,8 @@ def _drag_wrench(cyl: Cylinders, links, w, v, current=None):
     xi = cyl.nodes[:, None]  # (P, 1)
     vn = vn0[..., None, :] + xi * slope[..., None, :]  # (K, P, 3)
     if current is not None:
-        water, factor = current
-        water = _per_cylinder(water, links)
+        factor = current.factor
+        water = _per_cylinder(current.velocity, links)
         water = (water - dot(water, cyl.axis)[..., None] * cyl.axis)[..., None, :]
         vn = vn - (water if factor is None else factor[..., None] * water)
     force = (cyl.drag * safe_sqrt(dot(vn, vn)))[..., None] * vn
@@ -150,6 +149,20 @@ def _morison_wrench(cyl: Cylinders, links, w, v):
     first = mu * normal(b0 / 2 + b1 / 3)  # ∫ ξ f dξ
     moment = cross(cyl.start, force) + cross(cyl.span, first)
     return _per_link(moment, n, links), _per_link(force, n, links)
+
+
+class _Water(NamedTuple):
+    """The current around the links (`_water`).
+
+    Attributes:
+        velocity: (n, 3) its velocity in each link's frame (at a depth factor of 1).
+        factor: (K, P) the depth profile at each cylinder's Gauss points, or None: uniform.
+        acceleration: (n, 3) its acceleration in each link's frame, or None: steady.
+    """
+
+    velocity: jax.Array
+    factor: jax.Array | None
+    acceleration: jax.Array | None
 
 
 class _Sweep(NamedTuple):
@@ -250,10 +263,8 @@ def _sweep(sp: SpatialArm, q: jax.Array, qd: jax.Array, v: jax.Array, flow=None)
     return _Sweep(world_r, world_o, torques, mass)
 
 
-def _water(sp: SpatialArm, world_r, world_o, flow):
-    """(velocity, factor, acceleration) of the current: velocity and acceleration (n, 3)
-    in each link's frame (acceleration None for a steady current), factor (K, P) the
-    depth profile at the Gauss points (None: uniform); None in still water.
+def _water(sp: SpatialArm, world_r, world_o, flow) -> _Water | None:
+    """The current around the links, or None in still water.
 
     flow: the current's (velocity, acceleration) in the base frame (`CurrentLaw.at`)."""
     if flow is None:
@@ -262,7 +273,7 @@ def _water(sp: SpatialArm, world_r, world_o, flow):
     water = matvec_t(world_r, velocity)  # (n, 3): in each link's frame
     accel = None if acceleration is None else matvec_t(world_r, acceleration)
     if sp.current_profile is None:
-        return water, None, accel
+        return _Water(water, None, accel)
     links = sp.cylinder_link
     cyl = sp.cylinders
     up = _per_cylinder(world_r[:, 2, :], links)  # (K, 3)
@@ -270,14 +281,14 @@ def _water(sp: SpatialArm, world_r, world_o, flow):
     z = (height + dot(up, cyl.start))[:, None] + cyl.nodes * dot(up, cyl.span)[:, None]
     knots = np.asarray(sp.current_profile)
     factor = jnp.interp(z, jnp.asarray(knots[:, 0], z.dtype), jnp.asarray(knots[:, 1], z.dtype))
-    return water, factor, accel
+    return _Water(water, factor, accel)
 
 
 def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
     """(n, f), each (channels, n links, 3), in the link frames; channels as `_CHANNELS`,
-    and a seventh, the drag in still water, when the arm is in a current (`water`, as
-    `_water` gives it). The drag channel holds all the current does: the drag on the
-    relative velocity and an accelerating current's push (`_current_push`).
+    and a seventh, the drag in still water, when the arm is in a current (`water`). The
+    drag channel holds all the current does: the drag on the relative velocity and an
+    accelerating current's push (`_current_push`).
 
     up: (n, 3) world z in each link's frame; tw, tv, bw, bv: (2, n, 3) the twists and
     bias accelerations of the channels q̇ and v.
@@ -306,12 +317,13 @@ def _link_wrenches(sp: SpatialArm, up, tw, tv, bw, bv, water=None):
             vn, vf = force_cross(w, vel, *added.apply(w, vel))
         added_velocity = (an + vn, af + vf)
         buoyancy = (-cross(sp.lift_moment, up), -sp.lift[:, None] * up)
-        current = None if water is None else water[:2]
-        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel, current)
+        drag = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel, water)
         if water is not None:
             still = _drag_wrench(sp.cylinders, sp.cylinder_link, w, vel)
-            if water[2] is not None:
-                pn, pf = _current_push(sp.cylinders, sp.cylinder_link, water[2], water[1])
+            if water.acceleration is not None:
+                pn, pf = _current_push(
+                    sp.cylinders, sp.cylinder_link, water.acceleration, water.factor
+                )
                 drag = (drag[0] + pn, drag[1] + pf)
     g = sp.gravity
     gravity = (g * cross(sp.first_moment, up), (g * sp.mass)[:, None] * up)

@@ -24,7 +24,6 @@ from ..control._laws import adaptive_rates, control_torque, surface
 from ..control._state import LoopState
 from ..control._wavelet import Wavelet
 from ..physics._arm import Arm
-from ..physics._kinematics import inverse_kinematics, pose_matrix
 from ..physics._terms import PlantTerms, acceleration, plant_for
 from . import _metrics as _metrics
 from ._adaptive import (
@@ -38,7 +37,7 @@ from ._config import RK4_REAL_STABILITY, SimConfig
 from ._integrate import rk4_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
-from ._path import Reference, check_reference_for
+from ._path import Reference, check_reference_for, solve_task
 from ._progress import ProgressChannel, progress_channel, report_progress
 
 PROGRESS_EVERY = 100  # records between two progress reports
@@ -169,12 +168,7 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
     `case.literal_pid` (Eq. (36) as printed)."""
     dtype = arm.dtype
     position = reference.initial_position + case.initial_offset
-    free = reference.rotation is None  # a position-only task (see `make_reference`)
-    rotation = jnp.eye(3, dtype=dtype) if free else reference.rotation
-    start = inverse_kinematics(
-        arm, pose_matrix(rotation, position), reference.initial_guess, iterations=40,
-        position_only=free,
-    )  # fmt: skip
+    start = solve_task(arm, reference.rotation, position, reference.initial_guess, iterations=40)
     zeros = zeros_like_carry(start.q)  # batched like q (see _carry)
     n, m = case.dilation0.shape
     net = Wavelet(

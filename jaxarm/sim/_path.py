@@ -14,6 +14,7 @@ from ..base._dtypes import check_dtypes, float_dtype
 from ..base._enums import TimeLaw, choices
 from ..physics._arm import Arm
 from ..physics._kinematics import (
+    IKResult,
     geometric_jacobian,
     inverse_kinematics,
     jacobian_dot_qdot,
@@ -208,26 +209,22 @@ def _resolve(jac: jax.Array, twist: jax.Array) -> jax.Array:
     return jac.T @ jnp.linalg.solve(jac @ jac.T, twist)
 
 
-def _target(rotation, position):
-    """The IK target: the pose, or for a position-only task (rotation None) the position
-    with any rotation (unused)."""
-    if rotation is None:
-        return pose_matrix(jnp.eye(3, dtype=position.dtype), position)
-    return pose_matrix(rotation, position)
+def solve_task(arm: Arm, rotation, position, q_init, *, iterations: int = 30) -> IKResult:
+    """`inverse_kinematics` for the task at `position`: the full pose with `rotation`,
+    or the position alone where `rotation` is None (the orientation left free)."""
+    free = rotation is None
+    target = pose_matrix(jnp.eye(3, dtype=position.dtype) if free else rotation, position)
+    return inverse_kinematics(arm, target, q_init, iterations=iterations, position_only=free)
 
 
 @jax.jit
 def _joint_reference(arm, rotation, q_start, positions, velocities, accelerations):
-    free = rotation is None  # position only: the orientation follows
-
     def solve(q_prev, x):
-        result = inverse_kinematics(
-            arm, _target(rotation, x), q_prev, iterations=4, position_only=free
-        )
+        result = solve_task(arm, rotation, x, q_prev, iterations=4)
         return result.q, result
 
     _, ik = jax.lax.scan(solve, q_start, positions)
-    rows = 3 if free else 6
+    rows = 3 if rotation is None else 6  # position only: the orientation follows
 
     def rates(q, v, a):
         jac = geometric_jacobian(arm, q)[:rows]
@@ -290,8 +287,7 @@ def desired_motion(
     rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
     x, v, a = jax.jit(cartesian_reference, static_argnums=(3,))(path, times, horizon, law)
     guess = _guess(arm, q_guess)
-    solve = jax.jit(inverse_kinematics, static_argnames="position_only")
-    first = solve(arm, _target(rotation, x[0]), guess, position_only=rotation is None)
+    first = jax.jit(solve_task)(arm, rotation, x[0], guess)
     q, qd, qdd, residual = _joint_reference(arm, rotation, first.q, x, v, a)
     return Desired(x, v, q, qd, qdd, residual)
 
@@ -318,8 +314,7 @@ def initial_configuration(
     check_task(arm, rotation)
     guess = _guess(arm, q_guess)
     rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
-    pose = _target(rotation, jnp.asarray(position, arm.dtype))
-    return inverse_kinematics(arm, pose, guess, position_only=rotation is None)
+    return solve_task(arm, rotation, jnp.asarray(position, arm.dtype), guess)
 
 
 def ik_tolerance(dtype) -> float:

@@ -66,7 +66,7 @@ class TuneConfig(NamedTuple):
     heldout_horizon: float
     variants: str | None
     weights: LossWeights
-    sweep: SweepConfig | None = None
+    sweep: SweepConfig
 
 
 DEFAULTS = dict(
@@ -157,16 +157,11 @@ def tuning_config(horizon: float, path_duration: float = PAPER_DURATION) -> SimC
     return SimConfig(horizon=horizon, path_duration=path_duration, record=False, smooth=True)
 
 
-def tune_config_sweep(tc: TuneConfig) -> SweepConfig:
-    """The sweep config `tc` draws its variants from."""
-    return tc.sweep if tc.sweep is not None else load_sweep_config(tc.variants)
-
-
 def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:
     """`count` variants of the tuned controller, drawn from `tc.variants` with `seed`,
     on its arm and path (the paper's unless it has an [arm] or [path]) sampled for
     `config` (whose `path_duration` should be the variants config's)."""
-    sweep = tune_config_sweep(tc)._replace(controllers=(tc.controller,), variants=count)
+    sweep = tc.sweep._replace(controllers=(tc.controller,), variants=count)
     variants = make_variants(sweep, seed)
     batch = variant_batch(variants, np.arange(count))
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)

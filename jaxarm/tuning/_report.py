@@ -8,10 +8,10 @@ import numpy as np
 
 from ..control._cases import Gains
 from ..io._report import markdown_table
-from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig, simulate_batch
-from ..sim._path import make_reference
+from ..sim._config import PAPER_DURATION
 from ..variants._config import SweepConfig
+from ..variants._scene import Scene
 from ._config import TuneConfig
 from ._tune import TuneHistory, TuneProblem
 
@@ -31,12 +31,10 @@ def compare_gains(
     Returns:
         label -> `Metrics` field -> (variants,) NumPy array.
     """
-    if sweep is None:
-        config = SimConfig(horizon=horizon, record=False)  # path over the paper's 1000 s
-        reference = make_reference(paper_arm(), config)
-    else:
-        config = SimConfig(horizon=horizon, path_duration=sweep.sim.path_duration, record=False)
-        reference = sweep.scene.reference(sweep.scene.arm(problem.reference.q.dtype), config)
+    scene = Scene() if sweep is None else sweep.scene  # Scene(): the paper's arm and path
+    duration = PAPER_DURATION if sweep is None else sweep.sim.path_duration
+    config = SimConfig(horizon=horizon, path_duration=duration, record=False)
+    reference = scene.reference(scene.arm(problem.reference.q.dtype), config)
     cases = problem.cases
     rows = {}
     for label, gains in gain_sets.items():

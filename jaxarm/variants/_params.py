@@ -101,11 +101,6 @@ def in_a_current(arm: Arm, names) -> Arm:
     return arm
 
 
-def varies_current(names) -> bool:
-    """Whether the parameters `names` make the plants' currents vary in time."""
-    return any(PARAMS[name].targets[0] == "arm.current_variation" for name in names)
-
-
 def _steps(path: str) -> list[tuple[str, int | None]]:
     steps = []
     for part in path.split("."):

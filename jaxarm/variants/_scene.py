@@ -45,7 +45,8 @@ ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
 PATH_KEYS = ("segments", "rotation", "initial_position", "initial_guess_deg")
 FREE_ROTATION = "free"  # [path].rotation: the orientation left free, the position tracked
 _CYLINDER_KEYS = ("start", "end", "diameter")
-_CYLINDER_OPTIONS = ("drag_coefficient", "added_mass_coefficient", "flooded")
+_CYLINDER_COEFFICIENTS = ("drag_coefficient", "added_mass_coefficient")
+_CYLINDER_OPTIONS = (*_CYLINDER_COEFFICIENTS, "flooded")
 
 
 class Scene(NamedTuple):
@@ -151,7 +152,7 @@ def _cylinders(where: str, table) -> dict[str, tuple[Cylinder, ...]]:
             if diameter <= 0:
                 raise ValueError(f"{at}.diameter must be positive, got {diameter}")
             coefficients = {}
-            for name in _CYLINDER_OPTIONS[:2]:
+            for name in _CYLINDER_COEFFICIENTS:
                 if name in body:
                     value = _vector(f"{at}.{name}", [body[name]], 1)[0]
                     if value < 0:
