@@ -32,9 +32,10 @@ import jaxarm as ja  # noqa: E402
 
 
 def integration(integrator: str) -> dict:
-    """SimConfig keywords: RK4 at its default step, or a pair at reproduce's tolerances."""
-    if integrator == "rk4":
-        return dict(integrator="rk4")
+    """SimConfig keywords: a fixed step (RK4, ROS2) at the default step, or a pair at
+    reproduce's tolerances."""
+    if not ja.Integrator(integrator).adaptive:
+        return dict(integrator=integrator)
     return {**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator}
 
 

@@ -44,12 +44,11 @@ GRADIENT_BUDGET = 64
 
 
 def setup(arm, horizon, dynamics="recursive", integrator="rk4"):
-    adaptive = {} if integrator == "rk4" else dict(
-        **{**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator},
-        differentiable=True,
-    )  # fmt: skip
-    if adaptive:
-        adaptive["max_evaluations"] = GRADIENT_BUDGET
+    if not ja.Integrator(integrator).adaptive:  # a fixed step (RK4, ROS2)
+        adaptive = dict(integrator=integrator)
+    else:
+        adaptive = dict(**{**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator},
+                        differentiable=True, max_evaluations=GRADIENT_BUDGET)  # fmt: skip
     config = ja.SimConfig(
         horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics,
         **adaptive,

@@ -35,6 +35,9 @@ FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
 SETTINGS = {
     "rk4": dict(integrator="rk4", step=0.01),
     "rk4-0.005": dict(integrator="rk4", step=0.005),
+    "ros2": dict(integrator="ros2", step=0.01),
+    "ros2-0.005": dict(integrator="ros2", step=0.005),
+    "ros2-0.0025": dict(integrator="ros2", step=0.0025),
     "bosh3": dict(integrator="bosh3"),
     "bosh3-1024": dict(integrator="bosh3", max_evaluations=1024),
     "bosh3-1e-5-1024": dict(integrator="bosh3", rtol=1e-5, atol=1e-7, max_evaluations=1024),

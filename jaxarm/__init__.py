@@ -30,6 +30,7 @@ from . import worst_case as worst_case
 from .base import AddedMassModel as AddedMassModel
 from .base import Domain as Domain
 from .base import Dynamics as Dynamics
+from .base import Integrator as Integrator
 from .base import PidSurface as PidSurface
 from .base import Smoothing as Smoothing
 from .base import TimeLaw as TimeLaw
@@ -129,6 +130,7 @@ __all__ = [
     "GAIN_DOMAINS",
     "Gains",
     "IKResult",
+    "Integrator",
     "LinkInertia",
     "LoopState",
     "METRIC_COLUMNS",

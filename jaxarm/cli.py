@@ -57,7 +57,7 @@ def _reproduce(args) -> int:
     cases = parse_cases(args.cases)
     integrator = parse(Integrator, args.integrator, "--integrator")
     integration = dict(integrator=integrator)
-    if integrator is not Integrator.RK4:  # the tolerances and budget of reproduce's default
+    if integrator.adaptive:  # the tolerances and budget of reproduce's default
         integration = {**REPRODUCE_INTEGRATION, **integration}
     config = SimConfig(
         horizon=args.horizon, step=args.step, record_interval=args.record_interval,
@@ -262,11 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     rep.add_argument(
         "--integrator", default="bosh3",
-        help="bosh3 (default: each run's step set by accuracy, rtol 1e-4), dopri5, or rk4 "
-        "(fixed --step, the paper's literal 0.01 s)",
+        help="bosh3 (default: each run's step set by accuracy, rtol 1e-4), dopri5, rk4 "
+        "(fixed --step, the paper's literal 0.01 s), or ros2 (fixed --step, linearly implicit)",
     )  # fmt: skip
     rep.add_argument("--step", type=float, default=0.01,
-                     help="RK4 step; the adaptive integrators' first step, s")  # fmt: skip
+                     help="the fixed step; the adaptive integrators' first step, s")  # fmt: skip
     rep.add_argument("--record-interval", type=float, default=0.05, help="sampling time, s")
     rep.add_argument("--gains", help="gains.json from `jaxarm tune` (its controller only)")
     rep.add_argument("--no-figures", action="store_true", help="tables only")

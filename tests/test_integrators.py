@@ -42,10 +42,19 @@ def test_the_reference_is_interpolated_to_its_order_between_samples(arm):
         np.testing.assert_allclose(qdd, ref_fine.qdd[j], atol=1e-6)
 
 
-def test_a_thin_wrist_is_no_divergence_under_an_adaptive_step(arm):
+def worst_relative(actual, expected):
+    return max(
+        float(np.nanmax(np.abs(np.asarray(getattr(actual, f)) - np.asarray(getattr(expected, f)))
+                        / np.abs(np.asarray(getattr(expected, f)))))
+        for f in FIELDS
+    )  # fmt: skip
+
+
+def test_a_thin_wrist_is_no_divergence_under_an_adaptive_or_implicit_step(arm):
     """The plant's links 0.19 m thick (the controller's model 0.2 m): RK4 at 0.01 s
-    diverges, which is the integrator's doing; at 0.0025 s and under either adaptive
-    pair the run converges to the same figures."""
+    diverges, which is the integrator's doing; at 0.0025 s, under either adaptive pair
+    and under the linearly implicit ROS2 at 0.01 s the run converges to the same
+    figures, ROS2 at its second order."""
     thin = ja.paper_arm(link_diameter=0.19)
     cases = ja.stack([ja.paper_case(4)])
     base = dict(horizon=20.0, record=False)
@@ -57,6 +66,13 @@ def test_a_thin_wrist_is_no_divergence_under_an_adaptive_step(arm):
         adaptive = run(arm, cases, ja.SimConfig(**base, integrator=integrator), plant=thin)
         assert not bool(adaptive.diverged[0]) and not bool(adaptive.integration_limit[0])
         assert_metrics_close(adaptive, converged, rtol=1e-4)
+    errors = []
+    for step in (0.01, 0.005):
+        implicit = run(arm, cases, ja.SimConfig(**base, integrator="ros2", step=step), thin)
+        assert not bool(implicit.diverged[0]) and not bool(implicit.integration_limit[0])
+        errors.append(worst_relative(implicit, converged))
+    assert errors[0] < 3e-4 and errors[1] < 1e-4, errors  # measured 1.2e-4, 3.6e-5
+    assert errors[0] / errors[1] > 2.8, errors  # second order: 4 (3.5 measured)
 
 
 def switched_on_at(case, onset):
@@ -105,6 +121,14 @@ def test_a_fixed_step_beyond_its_stability_is_flagged_not_diverged(arm):
     assert not off.integration_limit.any()
     smooth = lambda m: jax.tree.map(lambda a: a[1:], m)  # case 1 amplifies rounding
     assert_metrics_close(smooth(off), smooth(coarse), rtol=1e-12)
+    # The linearly implicit step at 0.01 s takes case 1's sat layer in its stride: its
+    # small lateral error E_y is the converged run's within 6 % (5.5e-2 measured; 5.5e-3
+    # over 5 s), where the chattering RK4's at 0.01 s is 4 times too large.
+    implicit = run(arm, cases, ja.SimConfig(**base, integrator="ros2"))
+    assert not implicit.diverged.any()
+    e_y = lambda m: float(m.e_y[0])
+    assert abs(e_y(implicit) / e_y(fine) - 1) < 0.1 < 1 < abs(e_y(coarse) / e_y(fine) - 1), (
+        e_y(implicit), e_y(fine), e_y(coarse))  # fmt: skip
 
 
 def test_a_destabilising_gain_diverges_under_every_integrator(arm):
@@ -114,7 +138,7 @@ def test_a_destabilising_gain_diverges_under_every_integrator(arm):
     case = ja.paper_case(4)
     unstable = case._replace(gains=case.gains._replace(k_r=jnp.asarray(-30.0)))
     cases = ja.stack([unstable])
-    for integrator in ("rk4", "bosh3", "dopri5"):
+    for integrator in ("rk4", "ros2", "bosh3", "dopri5"):
         m = run(arm, cases, ja.SimConfig(horizon=2.0, record=False, integrator=integrator))
         assert bool(m.diverged[0]), integrator
 
@@ -138,6 +162,8 @@ def test_fixed_step_counts_its_evaluations(arm):
     # the onset (50 s) lies past the horizon: nothing after it to measure, not 0
     assert np.isnan(m.max_error_after_onset[0]) and np.isnan(m.settling_time[0])
     assert np.isfinite(m.e_t[0])
+    implicit = ja.SimConfig(horizon=0.5, record=False, integrator="ros2")
+    assert float(run(arm, ja.stack([ja.paper_case(4)]), implicit).evaluations[0]) == 2 * 50
 
 
 def test_the_gradient_through_the_adaptive_steps_matches_central_differences(arm):

@@ -38,11 +38,12 @@ def test_the_hold_error_is_first_order_in_the_period():
 
 
 def test_every_integrator_integrates_the_plant_between_samples_alike():
-    """The plant under a held torque is smooth between samples: RK4 and the adaptive
-    pair, stepping onto every sample, agree."""
+    """The plant under a held torque is smooth between samples: RK4, the adaptive pair
+    stepping onto every sample, and ROS2 (Heun's method there: nothing fed back) agree."""
     rk4 = run(step=0.00125, control_period=0.005)
-    for integrator in ("bosh3",):
-        adaptive = run(integrator=integrator, control_period=0.005)
+    for integrator in ("bosh3", "ros2"):
+        step = dict(step=0.00125) if integrator == "ros2" else {}
+        adaptive = run(integrator=integrator, control_period=0.005, **step)
         assert not adaptive.integration_limit.any(), integrator
         for name in FIELDS:
             np.testing.assert_allclose(
@@ -54,7 +55,8 @@ def test_a_period_too_long_for_the_light_wrist_diverges_under_every_integrator()
     """At 100 Hz the hold destabilises K_r = 30 on the light wrist in the first second
     (it is stable at 200 Hz, above): a physical sampling limit, which RK4 at two steps
     and the adaptive pair report alike."""
-    for settings in (dict(step=0.01), dict(step=0.0025), dict(integrator="bosh3")):
+    for settings in (dict(step=0.01), dict(step=0.0025), dict(integrator="bosh3"),
+                     dict(integrator="ros2", step=0.0025)):  # fmt: skip
         m = run(control_period=0.01, **settings)
         assert m.diverged.all(), settings
 

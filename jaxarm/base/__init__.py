@@ -4,6 +4,7 @@ from ._domain import Domain as Domain
 from ._dtypes import float_dtype as float_dtype
 from ._enums import AddedMassModel as AddedMassModel
 from ._enums import Dynamics as Dynamics
+from ._enums import Integrator as Integrator
 from ._enums import ParamMode as ParamMode
 from ._enums import PidSurface as PidSurface
 from ._enums import Schedule as Schedule
@@ -16,6 +17,7 @@ __all__ = [
     "AddedMassModel",
     "Domain",
     "Dynamics",
+    "Integrator",
     "InputError",
     "ParamMode",
     "PidSurface",

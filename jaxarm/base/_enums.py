@@ -25,8 +25,19 @@ class Integrator(enum.StrEnum):
     """How the closed loop is integrated in time."""
 
     RK4 = "rk4"  # classical Runge-Kutta at the fixed `SimConfig.step`
+    ROS2 = "ros2"  # linearly implicit Rosenbrock-W, order 2, velocity feedback implicit
     BOSH3 = "bosh3"  # Bogacki-Shampine 3(2), step size set per variant by accuracy
     DOPRI5 = "dopri5"  # Dormand-Prince 5(4), step size set per variant by accuracy
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether each variant's step is set by accuracy (an embedded pair)."""
+        return self in (Integrator.BOSH3, Integrator.DOPRI5)
+
+    @property
+    def label(self) -> str:
+        """The name a report gives the method."""
+        return {"rk4": "RK4", "ros2": "ROS2 (linearly implicit)"}.get(self.value, self.value)
 
 
 class TimeLaw(enum.StrEnum):

@@ -94,6 +94,24 @@ def control_torque(
     return model - f_hat - g.k_r * sf.s - robust - terms.joint_torque(state.force)
 
 
+def velocity_gain(case: Case, smoothing: Smoothing | None, state: LoopState, s) -> jax.Array:
+    """(n,) d with ∂τ/∂q̇ ≈ -diag(d): the stiff velocity feedback of laws (13) and (24).
+
+    s moves one for one with q̇, and law (24) feeds it back through k_r s and
+    (ε_r + δ̂_r) sat(s/η_p), whose slope inside the boundary layer is up to 1/η_p: the
+    feedback that limits an explicit step on the light wrist. Left out, as MuJoCo's
+    `implicitfast` leaves out the Coriolis terms: the network's ∂f̂/∂s, the model's
+    dependence on θ̇ through θ̈_r and θ̇_r. A linearly implicit step is of its order
+    with any such approximation; only its stability depends on it.
+    """
+    g = case.gains
+    inside = jnp.tanh(s / g.eta_p)
+    slope = (1 - inside * inside) / g.eta_p
+    if smoothing is None:  # sat as printed is flat outside the boundary layer
+        slope = jnp.where(jnp.abs(s) < g.eta_p, slope, 0.0)
+    return g.k_r + (g.eps_r + state.delta) * slope
+
+
 class AdaptiveRates(NamedTuple):
     """Time derivatives of the adapted estimates.
 

@@ -173,7 +173,7 @@ def integration_text(sim) -> str:
 
 def _integrator(sim) -> str:
     if not sim.adaptive:
-        return f"RK4 at {sim.step:g} s"
+        return f"{sim.integrator.label} at {sim.step:g} s"
     per = "record interval" if sim.control_period is None else "control period"
     return (f"{sim.integrator} with rtol {sim.rtol:g}, atol {sim.atol:g}, at most "
             f"{sim.max_evaluations} evaluations per {per}")  # fmt: skip

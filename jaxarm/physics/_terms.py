@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
+import jax.numpy as jnp
 
 from ..base._enums import Dynamics
 from ._linalg import cholesky_solve
@@ -76,6 +77,7 @@ def acceleration(
     tau: jax.Array,
     tau_d: jax.Array | None = None,
     f_ext: jax.Array | None = None,
+    damping: jax.Array | None = None,
 ) -> jax.Array:
     """q̈ from Eq. (1) given its terms: (M + M_A) q̈ = τ + Jᵀ F - τ_d - C q̇ - G - τ_h(q̈=0).
 
@@ -84,6 +86,8 @@ def acceleration(
         tau: (n,) joint torques, N m.
         tau_d: (n,) disturbance torque on the left of Eq. (1); default zero.
         f_ext: (3,) external force at the end effector, base frame, N; default zero.
+        damping: (n,) a diagonal added to M + M_A before the solve (a linearly implicit
+            step's h γ d, where ∂τ/∂q̇ ≈ -diag(d)); default none.
 
     Returns:
         (n,) q̈.
@@ -95,7 +99,10 @@ def acceleration(
             rhs = rhs - tau_d
         if f_ext is not None:
             rhs = rhs + terms.joint_torque(f_ext)
-        return cholesky_solve(terms.mass + terms.added_mass, rhs)
+        inertia = terms.mass + terms.added_mass
+        if damping is not None:
+            inertia = inertia + jnp.diag(damping)
+        return cholesky_solve(inertia, rhs)
 
 
 def forward_dynamics_of(plant_terms: Callable, doc: str) -> Callable:

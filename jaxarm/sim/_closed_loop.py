@@ -20,11 +20,11 @@ from ..base._carry import zeros_like_carry
 from ..base._dtypes import check_dtypes
 from ..base._enums import Integrator
 from ..control._cases import Case
-from ..control._laws import adaptive_rates, control_torque, surface
+from ..control._laws import adaptive_rates, control_torque, surface, velocity_gain
 from ..control._state import LoopState
 from ..control._wavelet import Wavelet
 from ..physics._arm import Arm
-from ..physics._terms import PlantTerms, acceleration, plant_for
+from ..physics._terms import PlantTerms, acceleration, matvec, plant_for
 from . import _metrics as _metrics
 from ._adaptive import (
     BOGACKI_SHAMPINE,
@@ -34,7 +34,7 @@ from ._adaptive import (
     start_solver,
 )
 from ._config import RK4_REAL_STABILITY, SimConfig
-from ._integrate import rk4_step
+from ._integrate import rk4_step, ros2_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
 from ._path import Reference, check_reference_for, solve_task
@@ -87,7 +87,15 @@ def loop_dynamics(
     return _loop_dynamics(plant, model, case, config, fs0, inputs, state)
 
 
-def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, state: LoopState):
+def _loop_dynamics(
+    plant, model, case: Case, config: SimConfig, fs0, inputs, state: LoopState, implicit=None
+):
+    """`loop_dynamics` on the plant's and model's terms functions. With `implicit` =
+    (shift, prior), a stage of the linearly implicit step (`ros2_step`): it returns
+    W⁻¹ (ẋ + prior) for W = I - shift · J, J's one nonzero block the joint
+    accelerations' response to the controller's velocity feedback, -(M + M_A)⁻¹ diag(d)
+    (`velocity_gain`): (M + M_A + shift · diag(d)) k_q̈ = force + (M + M_A) prior_q̈, one
+    Cholesky solve as before; every other component is ẋ + prior."""
     t, desired = inputs[:2]
     smoothing = config.active_smoothing
     with jax.named_scope("surface"):
@@ -98,16 +106,28 @@ def _loop_dynamics(plant, model, case: Case, config: SimConfig, fs0, inputs, sta
     with jax.named_scope("control_law"):
         tau = control_torque(case, smoothing, model_terms, state, sf)
     tau_d, f_ext = case.disturbance.at(t)  # the signals keep the value at t itself
+    damping, drive = None, tau
+    if implicit is not None:
+        shift, prior = implicit
+        damping = shift * velocity_gain(case, smoothing, state, sf.s)
+        drive = tau + matvec(terms.mass + terms.added_mass, prior.qd)
     if _starts_step(inputs):  # the plant integrates from t on: the limit from the right
-        qdd = acceleration(terms, tau, *case.disturbance.at(t, right_limit=inputs[2]))
+        disturbance = case.disturbance.at(t, right_limit=inputs[2])
     else:
-        qdd = acceleration(terms, tau, tau_d, f_ext)
+        disturbance = (tau_d, f_ext)
+    qdd = acceleration(terms, drive, *disturbance, damping=damping)
     with jax.named_scope("adaptive_laws"):
         rates = adaptive_rates(case, smoothing, model_terms, state, sf.s)
     derivative = LoopState(
         state.qd, qdd, sf.d_error, sf.d_rate, sf.d_surface, rates.net, rates.delta, rates.force
     )
+    if implicit is not None:
+        derivative = _plus(derivative, prior)._replace(qd=qdd)
     return derivative, Signals(tau, sf.s, f_ext, terms.position)
+
+
+def _plus(a, b):
+    return jax.tree.map(lambda x, y: x + y, a, b)
 
 
 def _starts_step(inputs) -> bool:
@@ -144,14 +164,16 @@ def _hold(sample: Callable, u, state) -> Held:
     return Held(signals.tau, rates, signals)
 
 
-def _held_dynamics(plant, case: Case, held: Held, u, state: LoopState):
+def _held_dynamics(plant, case: Case, held: Held, u, state: LoopState, implicit=None):
     """(d state/dt, Signals) between two samples: the plant under the held torque and the
     disturbance at u = (t,) or (t, desired, right) (see `loop_dynamics`); the
-    controller's states move at their held rates."""
+    controller's states move at their held rates. With `implicit` = (shift, prior), a
+    stage of `ros2_step` with J = 0 (the held torque feeds nothing back): ẋ + prior."""
     terms = plant(state.q, state.qd, None, u[0])
     right = u[2] if _starts_step(u) else False
     qdd = acceleration(terms, held.tau, *case.disturbance.at(u[0], right_limit=right))
-    return held.rates._replace(q=state.qd, qd=qdd), held.signals
+    derivative = held.rates._replace(q=state.qd, qd=qdd)
+    return derivative if implicit is None else _plus(derivative, implicit[1]), held.signals
 
 
 class Rollout(NamedTuple):
@@ -231,7 +253,9 @@ def simulate(
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
     plant, model = _plant_and_model(arm, model_arm, config)
-    rhs = lambda u, x: _loop_dynamics(plant, model, case, config, fs0, u, x)
+    rhs = lambda u, x, implicit=None: _loop_dynamics(
+        plant, model, case, config, fs0, u, x, implicit
+    )
     if config.control_period is not None:
         rhs = _Sampled(rhs, functools.partial(_held_dynamics, plant, case))
     r = config.num_records
@@ -306,6 +330,14 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
     """
     dtype = reference.q.dtype
     r, sub = config.num_records, config.substeps
+    implicit = config.integrator is Integrator.ROS2
+    per_step = 2 if implicit else 4  # evaluations of the loop
+
+    def step_of(f, x, h, u):
+        """(x after one step, the signals at its start) by the configured fixed step."""
+        if implicit:
+            return ros2_step(lambda u_, x_, s, p: f(u_, x_, (s, p)), x, h, u, has_aux=True)
+        return rk4_step(f, x, h, u, has_aux=True)
 
     def stage(o):
         times = _record_grid(reference, config, reference.time, o)
@@ -320,10 +352,8 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
 
     def advance(state, row, solver):
         u, step = row
-        next_state, signals = jax.lax.scan(
-            lambda x, u_j: rk4_step(rhs, x, step, u_j, has_aux=True), state, u
-        )
-        effort = (jnp.where(step > 0, 4 * sub, 0), jnp.array(False))
+        next_state, signals = jax.lax.scan(lambda x, u_j: step_of(rhs, x, step, u_j), state, u)
+        effort = (jnp.where(step > 0, per_step * sub, 0), jnp.array(False))
         return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
     def advance_watched(state, row, streak):
@@ -351,12 +381,12 @@ def _fixed_step(rhs, case: Case, reference: Reference, config: SimConfig, state0
 
         def period(x, u_p):
             held = _hold(rhs.sample, jax.tree.map(lambda a: a[0], u_p[0]), x)
-            f = lambda u_j, y: rhs.between(held, u_j, y)
-            x, _ = jax.lax.scan(lambda y, u_j: rk4_step(f, y, step, u_j, has_aux=True), x, u_p)
+            f = lambda u_j, y, implicit=None: rhs.between(held, u_j, y, implicit)
+            x, _ = jax.lax.scan(lambda y, u_j: step_of(f, y, step, u_j), x, u_p)
             return x, held.signals
 
         next_state, signals = jax.lax.scan(period, state, per_period)
-        effort = (jnp.where(step > 0, 4 * sub + periods, 0), jnp.array(False))
+        effort = (jnp.where(step > 0, per_step * sub + periods, 0), jnp.array(False))
         return next_state, jax.tree.map(lambda a: a[0], signals), solver, effort
 
     if config.control_period is not None:

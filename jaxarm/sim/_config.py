@@ -20,7 +20,7 @@ class SimConfig:
 
     Attributes:
         horizon: simulated time, s (paper: 1000).
-        step: the RK4 step, s; for the adaptive integrators the first step tried and
+        step: the fixed step (RK4, ROS2), s; for the adaptive integrators the first step tried and
             the spacing (step / 2) of the reference's samples, between which θ_d,
             θ̇_d, θ̈_d are interpolated (quintic Hermite). The laws are continuous-time
             and K_r = 30 on the light wrist is stiff: RK4 at 0.01 s is stable and
@@ -44,9 +44,12 @@ class SimConfig:
         dynamics: "recursive" (default: spatial recursions, `jaxarm.plant_terms`) or
             "autodiff" (the slower oracle, `jaxarm.oracle.plant_terms`); the same
             plant, for side-by-side checks and benchmarks.
-        integrator: "rk4" (fixed step), or "bosh3" / "dopri5", embedded pairs whose
-            step each variant sets by accuracy (`rtol`, `atol`), stepping onto the
-            disturbance's onset.
+        integrator: "rk4" (fixed step); "ros2" (fixed step, linearly implicit: the
+            controller's velocity feedback ∂τ/∂q̇ = -(K_r + (ε_r + δ̂_r) sat'/η_p) is
+            folded into M + M_A before the solve, Verwer et al.'s second-order
+            Rosenbrock-W method, stable past RK4's limit but of order 2); or
+            "bosh3" / "dopri5", embedded pairs whose step each variant sets by accuracy
+            (`rtol`, `atol`), stepping onto the disturbance's onset.
         rtol, atol: the adaptive integrators' tolerances on every state component.
         max_evaluations: the adaptive integrators' budget of evaluations of the loop
             per record interval, or per control period with a sampled-data controller
@@ -166,12 +169,13 @@ class SimConfig:
 
     @property
     def adaptive(self) -> bool:
-        return self.integrator is not Integrator.RK4
+        return self.integrator.adaptive
 
     @property
     def watches_stability(self) -> bool:
         """Whether the fixed step checks the stiffness it meets (`stability_streak`)."""
-        return not self.adaptive and self.control_period is None and self.stability_streak > 0
+        explicit = self.integrator is Integrator.RK4
+        return explicit and self.control_period is None and self.stability_streak > 0
 
     def confirming(self) -> SimConfig | None:
         """The config under which the studies re-run a run this one flags diverged or
