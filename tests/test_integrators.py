@@ -216,3 +216,13 @@ def test_bad_integrator_settings_are_refused_by_name(bad):
     (name,) = bad
     with pytest.raises(ValueError, match=f"SimConfig.{name}"):
         ja.SimConfig(**bad)
+
+
+def test_every_fixed_step_is_confirmed_by_rk4_at_a_quarter_step():
+    """ROS2's flagged runs are re-run under RK4: what limits ROS2 is what its Jacobian
+    leaves out, which its own smaller step need not cure."""
+    for integrator in ("rk4", "ros2"):
+        finer = ja.SimConfig(integrator=integrator, step=0.01).confirming()
+        assert finer.integrator is ja.Integrator.RK4 and finer.step == pytest.approx(0.0025)
+        assert finer.horizon == 1000.0 and finer.record_interval == 0.05
+    assert ja.SimConfig(integrator="bosh3").confirming() is None

@@ -146,18 +146,23 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
     return write_text(path, "\n".join(lines) + "\n")
 
 
-def _confirmed(sim) -> str:
+def _finer(sim) -> str:
+    """Where a fixed step's flagged runs are re-run, in words."""
     finer = sim.confirming()
-    return "" if finer is None else f", confirmed by a re-run at {finer.step:g} s"
+    same = finer.integrator is sim.integrator
+    return f"{finer.step:g} s" if same else f"{finer.step:g} s under {finer.integrator.label}"
+
+
+def _confirmed(sim) -> str:
+    return "" if sim.adaptive else f", confirmed by a re-run at {_finer(sim)}"
 
 
 def _limit(sim) -> str:
     if sim.adaptive:
         return "the step budget ran out"
-    finer = sim.confirming().step
     beyond = (f" or ran beyond the step's stability for {sim.stability_streak} steps"
               if sim.watches_stability else "")  # fmt: skip
-    return (f"diverged{beyond} at {sim.step:g} s but did not diverge at {finer:g} s "
+    return (f"diverged{beyond} at {sim.step:g} s but did not diverge at {_finer(sim)} "
             "(metrics of the latter)")  # fmt: skip
 
 

@@ -179,13 +179,19 @@ class SimConfig:
 
     def confirming(self) -> SimConfig | None:
         """The config under which the studies re-run a run this one flags diverged or
-        beyond the step's stability: RK4 at a quarter of the step (None for the adaptive
-        integrators, whose step follows accuracy and whose exhausted budget is flagged
-        already). A run that diverges again is the system's; one that does not was the
-        integrator's."""
+        beyond the step's stability: RK4 at a quarter of the step, whichever fixed step
+        flagged it (None for the adaptive integrators, whose step follows accuracy and
+        whose exhausted budget is flagged already). A run that diverges again is the
+        system's; one that does not was the integrator's. ROS2's runs are confirmed by
+        RK4, not by ROS2 at a quarter step: what limits ROS2 is what its Jacobian leaves
+        out, which a smaller step need not cure (a case-3 run of the robustness sweep
+        diverged under ROS2 at 0.01 s and at 0.0025 s, and tracked under RK4 at
+        0.0025 s, under RK4 at 0.00025 s and under ROS2 at 0.000625 s)."""
         if self.adaptive:
             return None
-        return dataclasses.replace(self, step=self.step / CONFIRMATION_DIVISOR)
+        return dataclasses.replace(
+            self, integrator=Integrator.RK4, step=self.step / CONFIRMATION_DIVISOR
+        )
 
     @property
     def num_records(self) -> int:
