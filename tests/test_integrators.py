@@ -43,11 +43,15 @@ def test_the_reference_is_interpolated_to_its_order_between_samples(arm):
 
 
 def worst_relative(actual, expected):
-    return max(
-        float(np.nanmax(np.abs(np.asarray(getattr(actual, f)) - np.asarray(getattr(expected, f)))
-                        / np.abs(np.asarray(getattr(expected, f)))))
-        for f in FIELDS
-    )  # fmt: skip
+    """The largest relative difference over FIELDS; a metric undefined in both (NaN: no
+    onset inside the horizon) is skipped, one undefined in either alone counts as inf."""
+    worst = 0.0
+    for f in FIELDS:
+        a, b = np.asarray(getattr(actual, f)), np.asarray(getattr(expected, f))
+        both = np.isnan(a) & np.isnan(b)
+        rel = np.where(both, 0.0, np.abs(a - b) / np.abs(b))
+        worst = max(worst, float(np.max(np.nan_to_num(rel, nan=np.inf))))
+    return worst
 
 
 def test_a_thin_wrist_is_no_divergence_under_an_adaptive_or_implicit_step(arm):
