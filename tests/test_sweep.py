@@ -532,3 +532,27 @@ def test_every_parameter_reaches_its_target_and_nothing_else(name):
                     continue
                 np.testing.assert_array_equal(new, old, err_msg=f"{name} moved {side}.{path}")
     assert batch.values[name].tolist() == [value]
+
+
+def test_confirmation_keeps_the_system_divergences_and_the_finer_figures():
+    """The one rule sweeps and worst-case searches share (`confirmed`): of the flagged
+    runs, those that diverge again stay diverged, the others move to the integration
+    limit; every figure is the re-run's and the evaluations add up; unflagged runs are
+    untouched."""
+    from jaxarm.sim._metrics import confirmed, needs_confirmation
+
+    fields = {f: np.arange(4.0) + 10 for f in ja.Metrics._fields}
+    fields["diverged"] = np.array([True, False, True, False])
+    fields["integration_limit"] = np.array([False, True, False, False])
+    metrics = ja.Metrics(**fields)
+    flagged = np.flatnonzero(needs_confirmation(metrics))
+    assert flagged.tolist() == [0, 1, 2]
+    again = {f: np.array([1.0, 2.0, 3.0]) for f in ja.Metrics._fields}
+    again["diverged"] = np.array([True, False, False])
+    again["integration_limit"] = np.array([False, False, False])
+    out = confirmed(metrics, flagged, ja.Metrics(**again))
+    assert out.diverged.tolist() == [True, False, False, False]
+    assert out.integration_limit.tolist() == [False, True, True, False]
+    assert out.e_t.tolist() == [1.0, 2.0, 3.0, 13.0]
+    assert out.evaluations.tolist() == [11.0, 13.0, 15.0, 13.0]
+    assert metrics.e_t.tolist() == [10.0, 11.0, 12.0, 13.0]  # the input is not changed

@@ -10,6 +10,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..base._smooth import Smoothing, safe_sqrt, smooth_abs, smooth_max
 
@@ -231,3 +232,35 @@ def finish(acc: Accumulator, divergence_bound: float, onset, count: int, speed_b
         evaluations=acc.steps,
         integration_limit=acc.limit,
     )
+
+
+def needs_confirmation(metrics: Metrics) -> np.ndarray:
+    """(runs,) bool: the runs a fixed step flagged, diverged or beyond its stability, which
+    the studies re-run under `SimConfig.confirming()`."""
+    return np.asarray(metrics.diverged, bool) | np.asarray(metrics.integration_limit, bool)
+
+
+def confirmed(metrics: Metrics, flagged: np.ndarray, again: Metrics) -> Metrics:
+    """`metrics` (one row per run) with the runs at indices `flagged` confirmed by
+    `again`, their re-runs under `SimConfig.confirming()` (one row per flagged run).
+
+    A run that diverges again is the system's divergence (`diverged`); one that does
+    not was the integrator's (`integration_limit` instead). Every figure of a flagged
+    run is its re-run's, diverged or not: the finer step's is the better answer; the
+    evaluations add up. NumPy in, NumPy out.
+    """
+    diverged_again = np.asarray(again.diverged, bool)
+    out = {}
+    for field in Metrics._fields:
+        value = np.array(getattr(metrics, field))
+        redone = np.asarray(getattr(again, field))
+        if field == "evaluations":
+            value[flagged] = value[flagged] + redone
+        elif field == "diverged":
+            value[flagged] = diverged_again
+        elif field == "integration_limit":
+            value[flagged] = ~diverged_again
+        else:
+            value[flagged] = redone
+        out[field] = value
+    return Metrics(**out)

@@ -15,7 +15,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from ..sim._closed_loop import SimConfig, vmap_simulate
-from ..sim._metrics import Metrics
+from ..sim._metrics import Metrics, confirmed, needs_confirmation
 from ..sim._path import Reference
 from ..variants._variants import Variants, variant_batch
 from ._distributed import gather
@@ -154,8 +154,7 @@ class DivergenceCheck:
 
     def __call__(self, rows, metrics: Metrics) -> Metrics:
         """The chunk's `metrics` (NumPy) with its flagged runs confirmed or cleared."""
-        marked = np.asarray(metrics.diverged, bool) | np.asarray(metrics.integration_limit, bool)
-        flagged = np.flatnonzero(marked) if self.active else []
+        flagged = np.flatnonzero(needs_confirmation(metrics)) if self.active else []
         if len(flagged) == 0:
             return metrics
         if self._reference is None:
@@ -165,18 +164,4 @@ class DivergenceCheck:
         size = 1 << (len(flagged) - 1).bit_length()
         again = run_chunk(self.variants, np.asarray(rows)[flagged], self._reference,
                           size=size, **self.options)  # fmt: skip
-        diverged_again = np.asarray(again.diverged, bool)
-        out = {}
-        for field in Metrics._fields:
-            value = np.array(getattr(metrics, field))
-            redone = np.asarray(getattr(again, field))
-            if field == "evaluations":
-                value[flagged] = value[flagged] + redone
-            elif field == "diverged":
-                value[flagged] = diverged_again
-            elif field == "integration_limit":
-                value[flagged] = ~diverged_again
-            else:  # the finer run's figures, diverged or not: the better answer
-                value[flagged] = redone
-            out[field] = value
-        return Metrics(**out)
+        return confirmed(metrics, flagged, again)

@@ -29,6 +29,7 @@ from ..base._enums import SearchMetric, parse
 from ..base._errors import InputError
 from ..io._store import write_npz
 from ..sim._closed_loop import SimConfig, vmap_simulate
+from ..sim._metrics import confirmed, needs_confirmation
 from ..variants._config import SweepConfig
 from ..variants._params import apply
 from ..variants._variants import make_variants, variant_batch
@@ -116,17 +117,14 @@ class SearchProblem(NamedTuple):
         not was the integrator's, is at the limit, and takes the quarter step's metric.
         An adaptive pair's exhausted budget is at the limit as it stands."""
         values = jnp.asarray(values)
-        m = self.printed(values, *self.args)
+        m = jax.device_get(self.printed(values, *self.args))
+        flagged = np.flatnonzero(needs_confirmation(m))
+        if self.confirm is not None and len(flagged):
+            again = jax.device_get(self.confirm(values))  # the K runs: one compiled shape
+            m = confirmed(m, flagged, jax.tree.map(lambda a: np.asarray(a)[flagged], again))
         diverged = np.asarray(m.diverged, bool)
         limited = np.asarray(m.integration_limit, bool) & ~diverged
         metric = np.asarray(getattr(m, self.metric), float)
-        flagged = diverged | limited
-        if self.confirm is not None and flagged.any():
-            again = self.confirm(values)
-            again_diverged = np.asarray(again.diverged, bool)
-            metric = np.where(flagged & ~again_diverged, np.asarray(getattr(again, self.metric)),
-                              metric)  # fmt: skip
-            diverged, limited = flagged & again_diverged, flagged & ~again_diverged
         return np.where(diverged, np.inf, metric), limited
 
     def printed_metric(self, values) -> np.ndarray:
@@ -155,11 +153,11 @@ def search_problem(
         ValueError: for an unknown metric, a controller not in the config, starts < 1
             or an empty box, before anything compiles.
     """
-    metric, box, sweep, variants, batch = _prepare(config, controller, metric, starts, seed)
+    metric, box, sweep, variants, batch, drawn = _prepare(config, controller, metric, starts,
+                                                          seed)  # fmt: skip
     reference = sweep.scene.reference(variants.arm, sweep.sim)
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
-    drawn = np.stack([batch.values[n] for n in box.names], axis=1)
     options = tuple(sorted((compiler_options or {}).items()))
     compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
     key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
@@ -217,15 +215,15 @@ def check_search(
     Raises:
         ValueError: as `search_problem`, or for a checkpoint of another search.
     """
-    metric, box, sweep, _, batch = _prepare(config, controller, metric, starts, seed)
-    drawn = np.stack([batch.values[n] for n in box.names], axis=1)
+    metric, box, sweep, _, _, drawn = _prepare(config, controller, metric, starts, seed)
     key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
     _read_checkpoint(checkpoint, _search_key(key, iterations, learning_rate, seed, free,
                                              gradient_cost))  # fmt: skip
 
 
 def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, seed: int):
-    """(metric, box, the one-controller sweep, its variants, the starts' batch), checked."""
+    """(metric, box, the one-controller sweep, its variants, the starts' batch, the starts'
+    (K, P) values in the box), checked."""
     metric = parse(SearchMetric, metric, "metric")
     if controller not in config.controllers:
         raise ValueError(f"case {controller} is not among the config's {config.controllers}")
@@ -236,7 +234,8 @@ def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, see
     variants = make_variants(sweep, seed)
     batch = variant_batch(variants, np.arange(starts), unapplied=box.names)
     _check_defined(metric, batch, box, sweep.sim.horizon)
-    return metric, box, sweep, variants, batch
+    drawn = np.stack([batch.values[n] for n in box.names], axis=1)
+    return metric, box, sweep, variants, batch, drawn
 
 
 class _Confirmation:
