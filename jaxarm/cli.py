@@ -153,7 +153,7 @@ def _tune(args) -> int:
 
     from .base._budget import check_reference
     from .io._store import check_output_folder, folder_lock, write_text
-    from .tuning._config import load_tune_config, tuning_config, tuning_problem
+    from .tuning._config import load_tune_config, tuning_problem
     from .tuning._report import compare_gains, plot_loss, tune_report
     from .tuning._tune import make_optimizer, save_gains, tune
     from .variants._validate import positive_int
@@ -162,9 +162,8 @@ def _tune(args) -> int:
     if args.iterations is not None:
         tc = tc._replace(iterations=positive_int("--iterations", args.iterations))
     check_output_folder(args.out)  # before training, not after it
-    duration = tc.sweep.sim.path_duration  # the variants config's path (the paper's: 1000 s)
-    config = tuning_config(tc.horizon, duration)
-    check_reference(tuning_config(tc.heldout_horizon, duration))  # the held-out runs, now
+    config = tc.training_config()  # the variants config's path and [sim] settings
+    check_reference(tc.heldout_config())  # the held-out runs, now
     with folder_lock(args.out):
         train = tuning_problem(tc, tc.train_variants, args.seed, config)
         held = tuning_problem(tc, tc.heldout_variants, args.seed + tc.heldout_seed_offset, config)

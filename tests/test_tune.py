@@ -123,3 +123,27 @@ def test_reparametrisation_round_trips_and_stays_admissible():
     ja.tuning.check_movable(zero, ("c1", "alpha1"))  # the others can move
     with pytest.raises(ValueError, match="cannot tune"):
         ja.tuning.tune(None, None, None, ("alpha2",), iterations=1, optimizer=optax.sgd(1.0))
+
+
+def test_the_rollouts_run_under_the_variants_configs_sim_settings(tmp_path):
+    """A variants config's [sim] (integrator, step, ...) is what both the training and
+    the held-out rollouts run under, not only its path duration; the training smooths
+    the laws, the held-out runs them as printed; without [sim] settings, the defaults."""
+    sim = '[sim]\nhorizon = 20.0\npath_duration = 1000.0\nintegrator = "ros2"\nstep = 0.005\n'
+    (tmp_path / "v.toml").write_text(
+        '[sweep]\nname = "v"\ncontrollers = [4]\nvariants = 2\n' + sim
+        + '[params]\ntorque_scale = { dist = "uniform", low = 0.5, high = 1.5 }\n'
+    )  # fmt: skip
+    tune = '[tune]\nvariants = "v.toml"\nhorizon = 5.0\nheldout_horizon = 50.0\n'
+    (tmp_path / "t.toml").write_text(tune)
+    tc = ja.tuning.load_tune_config(str(tmp_path / "t.toml"))
+    train, held = tc.training_config(), tc.heldout_config()
+    assert train.integrator is ja.Integrator.ROS2 and held.integrator is ja.Integrator.ROS2
+    assert train.step == held.step == 0.005
+    assert (train.horizon, held.horizon) == (5.0, 50.0)
+    assert train.smooth and not held.smooth and not train.record and not held.record
+    plain = sim.replace('integrator = "ros2"\nstep = 0.005\n', "")
+    (tmp_path / "v.toml").write_text((tmp_path / "v.toml").read_text().replace(sim, plain))
+    tc = ja.tuning.load_tune_config(str(tmp_path / "t.toml"))
+    assert tc.training_config() == ja.tuning.tuning_config(5.0, 1000.0)
+    assert tc.heldout_config() == ja.SimConfig(horizon=50.0, path_duration=1000.0, record=False)

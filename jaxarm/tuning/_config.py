@@ -7,6 +7,7 @@ config, the same distributions as `jaxarm sweep`. Schema: sweeps/tune.toml.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from typing import NamedTuple
 
@@ -50,7 +51,9 @@ class TuneConfig(NamedTuple):
         heldout_horizon: report rollouts, s.
         variants: path of the sweep config the variants are drawn from.
         weights: `LossWeights`.
-        sweep: that sweep config, read and checked (its arm, path and path duration).
+        sweep: that sweep config, read and checked: its arm, path, path duration and
+            `[sim]` settings (integrator, step, control period, ...), under which both
+            the training and the held-out rollouts run.
     """
 
     controller: int
@@ -67,6 +70,18 @@ class TuneConfig(NamedTuple):
     variants: str | None
     weights: LossWeights
     sweep: SweepConfig
+
+    def training_config(self) -> SimConfig:
+        """The training rollouts' settings: `tuning_config` over `horizon`, under the
+        variants config's `[sim]`."""
+        return tuning_config(self.horizon, self.sweep.sim.path_duration, self.sweep.sim)
+
+    def heldout_config(self) -> SimConfig:
+        """The held-out rollouts' settings: the variants config's `[sim]` over
+        `heldout_horizon`, laws and metrics as printed."""
+        return dataclasses.replace(
+            self.sweep.sim, horizon=self.heldout_horizon, record=False, smooth=False
+        )
 
 
 DEFAULTS = dict(
@@ -134,7 +149,7 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
         raise ValueError(f"tune.variants: {err}") from None
     for key in ("horizon", "heldout_horizon"):  # the rollouts, checked now, not after training
         try:
-            SimConfig(horizon=t[key], path_duration=sweep.sim.path_duration)
+            tuning_config(t[key], sweep.sim.path_duration, sweep.sim)
         except ValueError as err:
             raise ValueError(f"tune.{key}: {err}") from None
     weights = LossWeights(**{k: non_negative_number(f"loss.{k}", v) for k, v in loss.items()})
@@ -150,11 +165,17 @@ def load_tune_config(path: str) -> TuneConfig:
     return read_toml(path, "tune config", parse_tune_config)
 
 
-def tuning_config(horizon: float, path_duration: float = PAPER_DURATION) -> SimConfig:
+def tuning_config(
+    horizon: float, path_duration: float | None = PAPER_DURATION, sim: SimConfig | None = None
+) -> SimConfig:
     """The rollout tuning trains on: the first `horizon` s of a path timed over
     `path_duration` (default the paper's 1000 s scenario), smoothed laws and metrics,
-    no records."""
-    return SimConfig(horizon=horizon, path_duration=path_duration, record=False, smooth=True)
+    no records, under the settings of `sim` (the variants config's: integrator, step,
+    control period, ...; default `SimConfig()`'s). An adaptive integrator runs
+    `differentiable`, its bounded scan, which reverse mode needs."""
+    base = SimConfig() if sim is None else sim
+    return dataclasses.replace(base, horizon=horizon, path_duration=path_duration,
+                               record=False, smooth=True, differentiable=base.adaptive)  # fmt: skip
 
 
 def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:

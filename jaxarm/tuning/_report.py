@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -25,15 +27,17 @@ def compare_gains(
         problem: the variants (their path is resampled for `horizon`).
         gain_sets: label -> unbatched `Gains`.
         horizon: rollout length, s.
-        sweep: the variants config, for its arm, path and path duration (default: the
-            paper's arm and 1000 s scenario).
+        sweep: the variants config, for its arm, path, path duration and `[sim]`
+            settings (default: the paper's arm and 1000 s scenario, `SimConfig()`'s).
 
     Returns:
         label -> `Metrics` field -> (variants,) NumPy array.
     """
     scene = Scene() if sweep is None else sweep.scene  # Scene(): the paper's arm and path
-    duration = PAPER_DURATION if sweep is None else sweep.sim.path_duration
-    config = SimConfig(horizon=horizon, path_duration=duration, record=False)
+    if sweep is None:
+        config = SimConfig(horizon=horizon, path_duration=PAPER_DURATION, record=False)
+    else:  # its [sim] settings too
+        config = dataclasses.replace(sweep.sim, horizon=horizon, record=False, smooth=False)
     reference = scene.reference(scene.arm(problem.reference.q.dtype), config)
     cases = problem.cases
     rows = {}
