@@ -30,9 +30,11 @@ from _common import machine  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 from jaxarm.paper import run_cases  # noqa: E402
+from jaxarm.paper._reproduce import REPRODUCE_INTEGRATION  # noqa: E402
 
 FIELDS = ("e_x", "e_y", "e_z", "e_t", "e_f")
 SETTINGS = {
+    "reproduce": dict(REPRODUCE_INTEGRATION),  # what `jaxarm reproduce` runs by default
     "rk4": dict(integrator="rk4", step=0.01),
     "rk4-0.005": dict(integrator="rk4", step=0.005),
     "ros2": dict(integrator="ros2", step=0.01),
