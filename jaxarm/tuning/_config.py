@@ -79,9 +79,7 @@ class TuneConfig(NamedTuple):
     def heldout_config(self) -> SimConfig:
         """The held-out rollouts' settings: the variants config's `[sim]` over
         `heldout_horizon`, laws and metrics as printed."""
-        return dataclasses.replace(
-            self.sweep.sim, horizon=self.heldout_horizon, record=False, smooth=False
-        )
+        return deployed_config(self.heldout_horizon, self.sweep.sim)
 
 
 DEFAULTS = dict(
@@ -147,9 +145,11 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
         sweep = load_sweep_config(t["variants"])  # its arm and path, checked now
     except ValueError as err:
         raise ValueError(f"tune.variants: {err}") from None
-    for key in ("horizon", "heldout_horizon"):  # the rollouts, checked now, not after training
+    rollouts = {"horizon": lambda h: tuning_config(h, sweep.sim.path_duration, sweep.sim),
+                "heldout_horizon": lambda h: deployed_config(h, sweep.sim)}  # fmt: skip
+    for key, rollout in rollouts.items():  # the rollouts, checked now, not after training
         try:
-            tuning_config(t[key], sweep.sim.path_duration, sweep.sim)
+            rollout(t[key])
         except ValueError as err:
             raise ValueError(f"tune.{key}: {err}") from None
     weights = LossWeights(**{k: non_negative_number(f"loss.{k}", v) for k, v in loss.items()})
@@ -176,6 +176,14 @@ def tuning_config(
     base = SimConfig() if sim is None else sim
     return dataclasses.replace(base, horizon=horizon, path_duration=path_duration,
                                record=False, smooth=True, differentiable=base.adaptive)  # fmt: skip
+
+
+def deployed_config(horizon: float, sim: SimConfig | None = None) -> SimConfig:
+    """The rollout gains are judged on (the held-out comparison): `horizon` s under the
+    settings of `sim` (the variants config's; default `SimConfig()`'s, the paper's
+    1000 s scenario), laws and metrics as printed, no records."""
+    base = SimConfig() if sim is None else sim
+    return dataclasses.replace(base, horizon=horizon, record=False, smooth=False)
 
 
 def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:

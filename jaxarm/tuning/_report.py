@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..control._cases import Gains
 from ..io._report import markdown_table
-from ..sim._closed_loop import SimConfig, simulate_batch
-from ..sim._config import PAPER_DURATION
+from ..sim._closed_loop import simulate_batch
 from ..variants._config import SweepConfig
 from ..variants._scene import Scene
-from ._config import TuneConfig
+from ._config import TuneConfig, deployed_config
 from ._tune import TuneHistory, TuneProblem
 
 
@@ -34,10 +31,7 @@ def compare_gains(
         label -> `Metrics` field -> (variants,) NumPy array.
     """
     scene = Scene() if sweep is None else sweep.scene  # Scene(): the paper's arm and path
-    if sweep is None:
-        config = SimConfig(horizon=horizon, path_duration=PAPER_DURATION, record=False)
-    else:  # its [sim] settings too
-        config = dataclasses.replace(sweep.sim, horizon=horizon, record=False, smooth=False)
+    config = deployed_config(horizon, None if sweep is None else sweep.sim)
     reference = scene.reference(scene.arm(problem.reference.q.dtype), config)
     cases = problem.cases
     rows = {}
