@@ -68,6 +68,16 @@ BENCHMARKS = {
         "One `jaxarm sweep` as one process with one or two devices, and as two processes "
         "joined by `jax.distributed`.",
     ),
+    "compile": (
+        "Compiling",
+        "Every kind of program jaxarm compiles: its size, its compile time and its run time, "
+        "under XLA's default CPU options and jaxarm's.",
+    ),
+    "cache": (
+        "The compile cache",
+        "A command's first run against its second, in new processes sharing one new compile "
+        "cache: what JAX's persistent cache saves.",
+    ),
     "profile_step": (
         "Where a step's time goes",
         "A `jax.profiler` trace of the closed loop, each XLA thunk's time summed by the named "
@@ -84,6 +94,8 @@ PRESETS = {
         "sweep": ["--batches", "1,256,1024", "--dtypes", "float64", "--single", "4",
                   "--pinocchio", "1"],
         "processes": ["--variants", "32", "--chunk", "64", "--horizon", "20"],
+        "compile": [],
+        "cache": ["--commands", "smoke-sweep,reproduce-20"],
         "profile_step": ["--batches", "1,1024", "--horizon", "2"],
     },
     "quick": {
@@ -96,6 +108,9 @@ PRESETS = {
         "sweep": ["--batches", "1,16", "--horizon", "0.2", "--dtypes", "float64",
                   "--single", "1", "--pinocchio", "1"],
         "processes": ["--variants", "2", "--chunk", "8", "--horizon", "0.2"],
+        "compile": ["--horizon", "0.1", "--batches", "1,16", "--integrators", "rk4,bosh3",
+                    "--sweep-horizon", "0.2", "--chunk", "16", "--tune-horizon", "0.2"],
+        "cache": ["--commands", "smoke-sweep"],
         "profile_step": ["--batches", "1", "--horizon", "0.2"],
     },
 }  # fmt: skip
@@ -284,7 +299,8 @@ def headline_rows(results: dict) -> list[tuple[str, str]]:
             (r,) = [r for r in rows_of if r["batch"] == b]
             what = "case 4" if b == 1 else "cases 1-5 interleaved"
             rows.append((f"closed loop ({_integrator_words(integrator)}), {what}, batch {b}",
-                         f"{r['variant_steps_per_s']:,.0f} variant-steps/s"))  # fmt: skip
+                         f"{r['variant_steps_per_s']:,.0f} variant-steps/s (compile "
+                         f"{r['compile_s']:.1f} s)"))  # fmt: skip
 
     long = find_table(bench.get("closed_loop", {}), "long_run")
     for r in sorted(long["rows"] if long else [], key=lambda r: _rk4_first(r["integrator"])):
@@ -321,8 +337,18 @@ def headline_rows(results: dict) -> list[tuple[str, str]]:
         batches = " / ".join(str(r["batch"]) for r in picked)
         seconds = " / ".join(f"{r['gradient_s']:.2f} s" for r in picked)
         ratios = " / ".join(f"{r['ratio']:.1f}×" for r in picked)
+        compiles = " / ".join(f"{r['compile_s']:.0f} s" for r in picked if "compile_s" in r)
+        compiles = f"; compile {compiles}" if compiles else ""
         rows.append((f"tuning gradient, case 4 over {horizon:g} s, batch {batches}",
-                     f"{seconds} ({ratios} the forward pass)"))  # fmt: skip
+                     f"{seconds} ({ratios} the forward pass{compiles})"))  # fmt: skip
+
+    cache = find_table(bench.get("cache", {}), "cache")
+    for r in cache["rows"] if cache else []:
+        rows.append((
+            f"`{r['command']}`, first run / second run (compile cache warm)",
+            f"{r['first_wall_s']:.0f} s / {r['second_wall_s']:.0f} s (compiling "
+            f"{r['first_compile_s']:.0f} s / {r['second_compile_s'] + r['second_load_s']:.1f} s)",
+        ))  # fmt: skip
     return rows
 
 

@@ -34,6 +34,7 @@ from .base import Integrator as Integrator
 from .base import PidSurface as PidSurface
 from .base import Smoothing as Smoothing
 from .base import TimeLaw as TimeLaw
+from .base import enable_compile_cache as enable_compile_cache
 from .control import CASE_NAMES as CASE_NAMES
 from .control import GAIN_DOMAINS as GAIN_DOMAINS
 from .control import PAPER_TABLE3 as PAPER_TABLE3
@@ -168,6 +169,7 @@ __all__ = [
     "dh_placements",
     "desired_motion",
     "drag_torque",
+    "enable_compile_cache",
     "forward_dynamics",
     "forward_kinematics",
     "gains_for",

@@ -245,8 +245,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(prog="jaxarm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--no-compile-cache", action="store_true",
+        help="compile every program anew, not loading or writing JAX's persistent compile "
+        "cache (default: on, in $XDG_CACHE_HOME/jaxarm or ~/.cache/jaxarm; "
+        "JAXARM_COMPILE_CACHE=off does the same, JAXARM_COMPILE_CACHE=DIR moves it)",
+    )  # fmt: skip
 
-    rep = sub.add_parser("reproduce", help="run the paper's cases, write Table 3 and figures")
+    def command(name: str, **kwargs) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], **kwargs)
+
+    rep = command("reproduce", help="run the paper's cases, write Table 3 and figures")
     rep.add_argument("--cases", default="1,2,3,4,5", help="comma-separated cases (default: all)")
     rep.add_argument("--out", default="results/reproduce", help="output folder")
     rep.add_argument("--horizon", type=float, default=1000.0, help="simulated time, s")
@@ -271,12 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-figures", action="store_true", help="tables only")
     rep.set_defaults(run=_reproduce)
 
-    urdf = sub.add_parser("export-urdf", help="write the paper's arm as URDF")
+    urdf = command("export-urdf", help="write the paper's arm as URDF")
     urdf.add_argument("file")
     urdf.add_argument("--link-diameter", type=float, default=0.2)
     urdf.set_defaults(run=_export_urdf)
 
-    sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep from a TOML config")
+    sw = command("sweep", help="Monte-Carlo robustness sweep from a TOML config")
     sw.add_argument("config")
     sw.add_argument("--variants", type=int, help="variants per controller (overrides the config)")
     sw.add_argument("--seed", type=int, default=0)
@@ -300,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sw.set_defaults(run=_sweep)
 
-    wc = sub.add_parser(
+    wc = command(
         "worst-case", help="worst cases of a sweep config's box by gradient, against random search"
     )
     wc.add_argument("config")
@@ -324,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     wc.add_argument("--no-traces", action="store_true", help="skip rerunning the worst cases")
     wc.set_defaults(run=_worst_case)
 
-    tu = sub.add_parser("tune", help="tune gains by gradient through the rollout")
+    tu = command("tune", help="tune gains by gradient through the rollout")
     tu.add_argument("config")
     tu.add_argument("--iterations", type=int)
     tu.add_argument("--seed", type=int, default=0)
@@ -362,12 +372,31 @@ def _message(err: ValueError) -> str:
     return str(err)
 
 
+def _use_compile_cache(args) -> None:
+    """JAX's persistent compile cache, unless the flag or the environment says off."""
+    from .base._compile import cache_setting, enable_compile_cache
+
+    folder = None if args.no_compile_cache else cache_setting()
+    if folder is None:
+        return
+    try:
+        enable_compile_cache(folder)
+    except OSError as err:  # a cache that cannot be written is no reason to stop
+        logging.getLogger("jaxarm").warning(
+            f"warning: compiling without the compile cache: {folder}: {err.strerror or err}"
+        )
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     _enable_x64()
     _log_to_stderr()
+    from .base._compile import CompileReport
+
     try:
-        return args.run(args)
+        _use_compile_cache(args)
+        with CompileReport(logging.getLogger("jaxarm").info):
+            return args.run(args)
     except ValueError as err:  # bad input: say what, no traceback
         _say_error(f"jaxarm {args.command}: error: {_message(err)}")
         return 2

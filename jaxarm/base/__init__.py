@@ -1,5 +1,11 @@
-"""The base layer: dtypes, domains, memory budgets, smooth functions and the enums of every mode."""
+"""The base layer: compiling, dtypes, domains, memory budgets, smooth functions and the enums of
+every mode."""
 
+from ._compile import CPU_COMPILER_OPTIONS as CPU_COMPILER_OPTIONS
+from ._compile import CompileReport as CompileReport
+from ._compile import compiler_options as compiler_options
+from ._compile import default_cache_dir as default_cache_dir
+from ._compile import enable_compile_cache as enable_compile_cache
 from ._domain import Domain as Domain
 from ._dtypes import float_dtype as float_dtype
 from ._enums import AddedMassModel as AddedMassModel
@@ -15,6 +21,8 @@ from ._smooth import Smoothing as Smoothing
 
 __all__ = [
     "AddedMassModel",
+    "CPU_COMPILER_OPTIONS",
+    "CompileReport",
     "Domain",
     "Dynamics",
     "InputError",
@@ -25,5 +33,8 @@ __all__ = [
     "SearchMetric",
     "Smoothing",
     "TimeLaw",
+    "compiler_options",
+    "default_cache_dir",
+    "enable_compile_cache",
     "float_dtype",
 ]

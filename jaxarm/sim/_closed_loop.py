@@ -17,6 +17,7 @@ import jax.numpy as jnp
 
 from ..base._budget import check_records
 from ..base._carry import zeros_like_carry
+from ..base._compile import lazy_jit
 from ..base._dtypes import check_dtypes
 from ..base._enums import Integrator
 from ..control._cases import Case
@@ -461,7 +462,7 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
     return (advance_sampled if sampled else advance), (index, t_end), solver0
 
 
-simulate_jit = jax.jit(simulate, static_argnames="config")
+simulate_jit = lazy_jit(simulate, static_argnames="config")
 simulate_jit.__doc__ = "`simulate`, jitted (config static): one run, compiled once per config."
 
 
@@ -475,7 +476,7 @@ def vmap_simulate(batch_arm: bool) -> Callable[..., Rollout]:
     return jax.vmap(simulate, in_axes=(0 if batch_arm else None, 0, None, None, None, None))
 
 
-@functools.partial(jax.jit, static_argnames=("config", "batch_arm"))
+@lazy_jit(static_argnames=("config", "batch_arm"))
 def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, progress):
     return vmap_simulate(batch_arm)(arm, cases, reference, config, model_arm, progress)
 

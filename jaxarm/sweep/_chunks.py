@@ -14,6 +14,7 @@ import jax
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from ..base._compile import compiler_options
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import Metrics, confirmed, needs_confirmation
 from ..sim._path import Reference
@@ -39,7 +40,7 @@ def _runner(sim: SimConfig, plant_varies: bool, devices: tuple, options: tuple):
     in_specs += (shared,) if plant_varies else ()
     # check_vma=False: no collectives inside, and the replicated reference seeds scan carries
     sharded = jax.shard_map(local, mesh=mesh, in_specs=in_specs, out_specs=runs, check_vma=False)
-    return jax.jit(sharded, compiler_options=dict(options) or None), mesh
+    return jax.jit(sharded, compiler_options=compiler_options(dict(options))), mesh
 
 
 class PreparedChunk(NamedTuple):

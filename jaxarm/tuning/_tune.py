@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..base._compile import lazy_jit
 from ..base._domain import EXPONENT
 from ..base._enums import Schedule, choices
 from ..base._errors import InputError
@@ -314,10 +315,10 @@ def _descend(raw, train, config, weights, scale, heldout_loss, optimizer, iterat
 
 # Jitted once per module, not per `tune` call: a second call with the same shapes and
 # config (a notebook's next run) reuses the compiled rollout and its gradient.
-_batch_metrics_jit = jax.jit(batch_metrics, static_argnames="config")
+_batch_metrics_jit = lazy_jit(batch_metrics, static_argnames="config")
 
 
-@functools.partial(jax.jit, static_argnames="config")
+@lazy_jit(static_argnames="config")
 def _loss_and_gradient(raw, problem, config, weights, scale):
     """(loss, its gradient in the raw parameters, the gradient's norm)."""
     (loss, _), grads = jax.value_and_grad(rollout_loss, has_aux=True)(

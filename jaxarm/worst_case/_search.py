@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from ..base._compile import compiler_options
 from ..base._enums import SearchMetric, parse
 from ..base._errors import InputError
 from ..io._store import write_npz
@@ -263,7 +264,7 @@ def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, opti
         per_start = smooth(values, *a)
         return jnp.sum(per_start), per_start
 
-    jit = functools.partial(jax.jit, compiler_options=dict(options) or None)
+    jit = functools.partial(jax.jit, compiler_options=compiler_options(dict(options)))
     return (
         jit(smooth),
         jit(jax.value_and_grad(total, has_aux=True)),
