@@ -13,10 +13,9 @@ if _OWN_CACHE:
         "JAXARM_TEST_CACHE"
     ) or tempfile.mkdtemp(prefix="jaxarm-xla-cache-")
 
-# Compiling is most of the suite's time (a closed-loop program takes ~11 s to compile and
-# ~0.6 s to run 20 s of the scenario): every test process, and the processes it starts,
-# compiles with `SUITE_XLA_FLAGS`, the same numbers to rounding.
-# JAXARM_TEST_XLA_FLAGS overrides them ("" for XLA's defaults).
+# Compiling is most of the suite's time: every test process, and the processes it starts,
+# compiles with `SUITE_XLA_FLAGS` (LLVM -O0, XLA's classic emitters), the same numbers to
+# rounding. JAXARM_TEST_XLA_FLAGS overrides them ("" for XLA's defaults).
 from helpers import SUITE_XLA_FLAGS  # noqa: E402
 
 _TEST_FLAGS = os.environ.get("JAXARM_TEST_XLA_FLAGS", SUITE_XLA_FLAGS)

@@ -3,15 +3,18 @@
 import jax
 import numpy as np
 
-# XLA options for the tests whose runs are short and whose time is compiling: LLVM at -O0
-# and the classic emitters about halve the compile. As compiler options and as XLA_FLAGS.
+# The whole suite's XLA options (conftest sets them as XLA_FLAGS before jax is imported, so
+# the processes the tests start inherit them): LLVM at -O0 and XLA's classic CPU emitters.
+# Compiling is most of the suite's time and most of its runs are short: measured on the
+# 2-core machine, the default suite takes 17 % less worker time than with the classic
+# emitters alone (1198 s against 1438 s), the same numbers to rounding.
 FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
 FAST_COMPILE_FLAGS = " ".join(f"--{k}={str(v).lower()}" for k, v in FAST_COMPILE.items())
-
-# The whole suite's XLA flags (conftest sets them before jax is imported): the classic
-# emitters alone halve a closed loop's compile (11 s to 6 s) and run it as fast; LLVM -O0
-# too would cut the compile further but make the long runs several times slower.
-SUITE_XLA_FLAGS = "--xla_cpu_use_fusion_emitters=false"
+SUITE_XLA_FLAGS = FAST_COMPILE_FLAGS
+# The few tests whose rollouts are long (hundreds of simulated seconds) compile their
+# program with LLVM's optimisations back on (`jax.jit(..., compiler_options=RUN_FAST)`):
+# at -O0 the paper's 400 s batch runs twice as long as it takes to compile optimised.
+RUN_FAST = {"xla_backend_optimization_level": 3, "xla_cpu_use_fusion_emitters": False}
 
 
 def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=True) -> None:

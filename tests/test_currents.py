@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import tree_allclose
+from helpers import RUN_FAST, tree_allclose
 
 import jaxarm as ja
 from jaxarm import oracle
@@ -104,7 +104,9 @@ def test_a_passive_arm_settles_where_drag_balances_gravity_and_buoyancy():
         return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), None
 
     start = jnp.concatenate([jnp.asarray([0.3, 0.6, -0.4, 0.2, 0.5, 0.1]), zero])
-    settle = jax.jit(lambda x: jax.lax.scan(rk4, x, None, length=20_000)[0])
+    settle = jax.jit(
+        lambda x: jax.lax.scan(rk4, x, None, length=20_000)[0], compiler_options=RUN_FAST
+    )  # 40 000 steps: optimised (see helpers)
     end = settle(settle(start))  # 400 s
     q, qd = end[:6], end[6:]
     terms = ja.plant_terms(arm, q, jnp.zeros(6))

@@ -5,8 +5,8 @@ The sweep is sweeps/smoke.toml with its link diameter pinned to a grid of 0.192 
 past RK4's stability at 0.01 s, whose runs are re-run at a quarter step) and 0.2 m, so the
 layouts must agree on the confirmed runs too.
 
-Each test starts real `jaxarm sweep` processes; the compiles use XLA optimisation level 0
-(as the notebook tests do) to keep the file short.
+Each test starts real `jaxarm sweep` processes, which compile with the suite's XLA flags
+(LLVM -O0, inherited from tests/conftest.py).
 """
 
 import os
@@ -18,7 +18,6 @@ import time
 
 import numpy as np
 import pytest
-from helpers import FAST_COMPILE_FLAGS
 
 import jaxarm as ja
 
@@ -50,9 +49,8 @@ def sweep(out, config, *extra, devices=2, process=None, port=None, count=2) -> s
     if process is not None:
         argv += ["--coordinator", f"localhost:{port}", "--num-processes", str(count),
                  "--process-id", str(process), "--coordinator-timeout", "60"]  # fmt: skip
-    # short runs: compiling is the time, and LLVM -O0 halves it
-    flags = f"{os.environ.get('XLA_FLAGS', '')} {FAST_COMPILE_FLAGS}"
-    flags += f" --xla_force_host_platform_device_count={devices}"
+    # the suite's flags (LLVM -O0: short runs), and the device count
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}"
     env = dict(os.environ, XLA_FLAGS=flags)
     return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)  # fmt: skip
@@ -128,6 +126,7 @@ def test_a_process_with_another_seed_is_refused_by_both(tmp_path, config):
     assert not (tmp_path / "sweep").exists()
 
 
+@pytest.mark.long  # sharding over 8 devices in one process: tests/test_sweep.py, in-process
 def test_eight_devices_equal_two(tmp_path, one_process, config):
     """The same sweep sharded over 8 fake devices in one process: the runs past RK4's
     stability at 0.01 s (the 0.192 m plant, case 1) were re-run at a quarter step and

@@ -1,4 +1,4 @@
-"""The gradient of a 20 s rollout loss against central differences, for every tuned gain.
+"""The gradient of a 10 s rollout loss against central differences, for every tuned gain.
 
 In a file of its own so that pytest-xdist runs it beside the other tuning tests.
 """
@@ -14,17 +14,17 @@ NAMES = ja.tuning.TUNABLE_GAINS
 
 
 def test_gradient_matches_central_differences(arm, tuning_setup):
-    config, reference = tuning_setup(20.0)
+    config, reference = tuning_setup(10.0)
     # Case 1's law has eps_r, case 4's the rest: tune every gain on a case 4 whose
     # robust term also carries a small eps_r, so that each gain is felt. (A large one
     # would chatter: (K_r + eps_r/eta_p) h / 0.127 kg m^2 past RK4's stability limit
     # 2.8, and the linearised rollout, hence the gradient, grows without bound.)
-    # The disturbances switch on at 5 s and the start is off the path: with the paper's
-    # 50 s onset the loop stays near s = 0 for 20 s, K_r, φ and the network's rates move
-    # the loss by ~1e-9 and central differences drown in rounding.
+    # The disturbances switch on at 2.5 s and the start is off the path: with the paper's
+    # 50 s onset the loop stays near s = 0, K_r, φ and the network's rates move the loss by
+    # ~1e-9 and central differences drown in rounding.
     case = ja.paper_case(4, eps_r=0.01, eta_p=0.3)
     case = case._replace(
-        disturbance=case.disturbance._replace(onset=jnp.asarray(5.0)),
+        disturbance=case.disturbance._replace(onset=jnp.asarray(2.5)),
         initial_offset=jnp.asarray([0.01, -0.01, 0.01]),
     )
     problem = ja.tuning.TuneProblem(arm, ja.stack([case]), reference)

@@ -54,6 +54,7 @@ def worst_relative(actual, expected):
     return worst
 
 
+@pytest.mark.long  # a numerical study, six 20 s runs (ROS2's order: test_linearly_implicit)
 def test_a_thin_wrist_is_no_divergence_under_an_adaptive_or_implicit_step(arm):
     """The plant's links 0.19 m thick (the controller's model 0.2 m): RK4 at 0.01 s
     diverges, which is the integrator's doing; at 0.0025 s, under either adaptive pair
@@ -171,9 +172,12 @@ def test_fixed_step_counts_its_evaluations(arm):
 
 
 def test_the_gradient_through_the_adaptive_steps_matches_central_differences(arm):
+    # 0.25 s: five record intervals, each a bounded scan of 1024 evaluations (the start-up
+    # transient takes ~500 in the first at this tolerance); c2 moves the loss by 1 % there,
+    # enough for central differences (measured: 7e-12 and 6e-8 relative)
     config = ja.SimConfig(
-        horizon=0.5, record=False, smooth=True, integrator="dopri5", rtol=1e-9, atol=1e-11,
-        differentiable=True, max_evaluations=2048,
+        horizon=0.25, record=False, smooth=True, integrator="dopri5", rtol=1e-9, atol=1e-11,
+        differentiable=True, max_evaluations=1024,
     )  # fmt: skip
     reference = ja.make_reference(arm, config)
     case = ja.paper_case(4)

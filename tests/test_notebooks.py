@@ -1,9 +1,9 @@
-"""Every notebook runs top to bottom in short mode (JAXARM_SMOKE=1)."""
+"""Every notebook runs top to bottom in short mode (JAXARM_SMOKE=1), its kernel compiling
+with the suite's XLA flags (inherited from tests/conftest.py)."""
 
 import pathlib
 
 import pytest
-from helpers import FAST_COMPILE_FLAGS
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -11,7 +11,13 @@ nbclient = pytest.importorskip("nbclient")
 NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 # 00_explore runs cell by cell in tests/test_explore_notebook.py, which also drives its
 # sliders; a kernel run of it here would repeat that compile.
-KERNEL_RUNS = [p for p in NOTEBOOKS if not p.stem.startswith("00")]
+KERNEL_RUNS = [
+    pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem.startswith("06") else [])
+    for p in NOTEBOOKS
+    if not p.stem.startswith("00")
+]
+# 06 (an arm from URDF) runs in the long tier: tests/test_your_arm.py runs the same Panda, its
+# sweep config and its tuning in the default suite.
 
 
 def test_notebooks_are_committed_without_outputs():
@@ -22,14 +28,10 @@ def test_notebooks_are_committed_without_outputs():
                 assert not cell.outputs and cell.execution_count is None, f"{path.name} has outputs"
 
 
-@pytest.mark.parametrize("path", KERNEL_RUNS, ids=[p.stem for p in KERNEL_RUNS])
+@pytest.mark.parametrize("path", KERNEL_RUNS)
 def test_notebook_runs_in_short_mode(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JAXARM_SMOKE", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    if path.stem.startswith(("03", "04", "05")):
-        # Their short runs are a few hundred steps: compiling (a sweep chunk over plant
-        # variants; a gradient) is nearly all the time, and LLVM -O0 halves it.
-        monkeypatch.setenv("XLA_FLAGS", FAST_COMPILE_FLAGS)
     notebook = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
         notebook,

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import RUN_FAST
 
 import jaxarm as ja
 
@@ -22,7 +23,9 @@ def paper_runs(arm):
     case1 = ja.paper_case(1)
     constant = case1._replace(disturbance=case1.disturbance._replace(torque=jnp.zeros(6)))
     batch = ja.stack([case1, ja.paper_case(4), ja.paper_case(5), constant])
-    out = ja.simulate_batch(arm, batch, reference, config)
+    # 4 x 40 000 steps: a long run, so compiled with LLVM's optimisations (see helpers)
+    run = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3, compiler_options=RUN_FAST)
+    out = run(arm, batch, reference, config, None, None)
     return {
         name: jax.tree.map(lambda x, i=i: np.asarray(x[i]), out) for i, name in enumerate(VARIANTS)
     }

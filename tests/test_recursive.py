@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import tree_allclose
+from helpers import RUN_FAST, tree_allclose
 
 import jaxarm as ja
 from jaxarm.physics import cholesky_solve
@@ -117,13 +117,15 @@ def test_recursive_plant_in_float32():
         assert relative_error(getattr(new, field), getattr(old, field)) <= 1e-5, field
 
 
-def test_closed_loop_matches_the_oracle_over_20_s():
+def test_closed_loop_matches_the_oracle_over_5_s():
     arm = ja.paper_arm()
     cases = ja.stack([ja.paper_case(k) for k in (1, 2, 3, 4, 5)])
     metrics = {}
     for dynamics in ("recursive", "autodiff"):
-        config = ja.SimConfig(horizon=20.0, path_duration=1000.0, record=False, dynamics=dynamics)
+        config = ja.SimConfig(horizon=5.0, path_duration=1000.0, record=False, dynamics=dynamics)
         reference = ja.make_reference(arm, config)
-        metrics[dynamics] = ja.simulate_batch(arm, cases, reference, config).metrics
+        # 5 x 2000 steps of the slower oracle: compiled with LLVM's optimisations (helpers)
+        run = jax.jit(ja.vmap_simulate(False), static_argnums=3, compiler_options=RUN_FAST)
+        metrics[dynamics] = run(arm, cases, reference, config, None, None).metrics
     tree_allclose(metrics["recursive"], metrics["autodiff"], rtol=1e-9)
     assert not np.any(np.asarray(metrics["recursive"].diverged))

@@ -22,6 +22,7 @@ def run(**settings):
     return ja.simulate_batch(arm, cases, ja.make_reference(arm, config), config).metrics
 
 
+@pytest.mark.long  # a convergence study (four periods); the hold itself: the tests below
 def test_the_hold_error_is_first_order_in_the_period():
     """Against the continuous controller on the same plant steps, the sampled one's
     error halves with the period: a zero-order hold and forward-Euler controller states

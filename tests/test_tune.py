@@ -18,10 +18,8 @@ NAMES = ja.tuning.TUNABLE_GAINS
 UNIT_INTERVAL = [n for n in NAMES if ja.GAIN_DOMAINS[n] == ja.GAIN_DOMAINS["alpha1"]]
 
 
-@pytest.mark.parametrize(
-    "integrator",
-    ["rk4", pytest.param("bosh3", marks=pytest.mark.long)],  # the adaptive pair: a long compile
-)
+@pytest.mark.long  # a study over 100 variants (the gradient's values: test_gradient_check)
+@pytest.mark.parametrize("integrator", ["rk4", "bosh3"])
 def test_gradient_is_finite_over_random_variants(arm, tuning_setup, integrator):
     config, reference = tuning_setup(1.0)
     if integrator != "rk4":  # reverse mode through a bounded scan of each interval's steps

@@ -77,6 +77,7 @@ def test_a_seven_joint_arm_tracks_its_own_path_in_currents(panda_loop):
     assert e_t[0] < e_t[1] < e_t[2], e_t
 
 
+@pytest.mark.long  # the paper's arm's gradients are checked in the default suite
 def test_the_loss_gradient_on_a_seven_joint_arm_matches_central_differences(panda_loop):
     _, run = panda_loop
     base = jnp.asarray([K_R, 0.5])  # a controller gain and the plant's current, m/s
