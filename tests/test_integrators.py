@@ -136,16 +136,24 @@ def test_a_fixed_step_beyond_its_stability_is_flagged_not_diverged(arm):
         e_y(implicit), e_y(fine), e_y(coarse))  # fmt: skip
 
 
-def test_a_destabilising_gain_diverges_under_every_integrator(arm):
+# one fixed and one adaptive step in the default suite, the other two in the long tier
+EVERY_INTEGRATOR = [
+    "rk4",
+    "bosh3",
+    *(pytest.param(i, marks=pytest.mark.long) for i in ("ros2", "dopri5")),
+]
+
+
+@pytest.mark.parametrize("integrator", EVERY_INTEGRATOR)
+def test_a_destabilising_gain_diverges_under_every_integrator(arm, integrator):
     """K_r = -30: positive feedback on s, a genuinely unstable loop. The adaptive pairs
     follow its blow-up until their steps collapse; the joint speeds by then are far past
     `speed_bound`, so the run is the system's divergence, whatever the integrator."""
     case = ja.paper_case(4)
     unstable = case._replace(gains=case.gains._replace(k_r=jnp.asarray(-30.0)))
     cases = ja.stack([unstable])
-    for integrator in ("rk4", "ros2", "bosh3", "dopri5"):
-        m = run(arm, cases, ja.SimConfig(horizon=2.0, record=False, integrator=integrator))
-        assert bool(m.diverged[0]), integrator
+    m = run(arm, cases, ja.SimConfig(horizon=2.0, record=False, integrator=integrator))
+    assert bool(m.diverged[0]), integrator
 
 
 def test_running_out_of_steps_is_a_flag_of_that_variant_alone(arm):

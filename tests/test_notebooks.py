@@ -11,13 +11,16 @@ nbclient = pytest.importorskip("nbclient")
 NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 # 00_explore runs cell by cell in tests/test_explore_notebook.py, which also drives its
 # sliders; a kernel run of it here would repeat that compile.
+# In the long tier (the pre-release run), for the suite's time: the kernel runs of 02 (the
+# paper's cases: tests/test_reproduce.py and `jaxarm reproduce` itself run the same calls),
+# 05 (the worst-case search: tests/test_worst_case.py) and 06 (an arm from URDF:
+# tests/test_your_arm.py runs the same Panda, its sweep config and its tuning).
+LONG = ("02", "05", "06")
 KERNEL_RUNS = [
-    pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem.startswith("06") else [])
+    pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem[:2] in LONG else [])
     for p in NOTEBOOKS
     if not p.stem.startswith("00")
 ]
-# 06 (an arm from URDF) runs in the long tier: tests/test_your_arm.py runs the same Panda, its
-# sweep config and its tuning in the default suite.
 
 
 def test_notebooks_are_committed_without_outputs():

@@ -52,14 +52,19 @@ def test_every_integrator_integrates_the_plant_between_samples_alike():
             )
 
 
-def test_a_period_too_long_for_the_light_wrist_diverges_under_every_integrator():
+@pytest.mark.parametrize(
+    "settings",
+    [dict(step=0.01), dict(integrator="bosh3"),
+     pytest.param(dict(step=0.0025), marks=pytest.mark.long),
+     pytest.param(dict(integrator="ros2", step=0.0025), marks=pytest.mark.long)],
+    ids=["rk4", "bosh3", "rk4-finer", "ros2"],
+)  # fmt: skip
+def test_a_period_too_long_for_the_light_wrist_diverges_under_every_integrator(settings):
     """At 100 Hz the hold destabilises K_r = 30 on the light wrist in the first second
     (it is stable at 200 Hz, above): a physical sampling limit, which RK4 at two steps
     and the adaptive pair report alike."""
-    for settings in (dict(step=0.01), dict(step=0.0025), dict(integrator="bosh3"),
-                     dict(integrator="ros2", step=0.0025)):  # fmt: skip
-        m = run(control_period=0.01, **settings)
-        assert m.diverged.all(), settings
+    m = run(control_period=0.01, **settings)
+    assert m.diverged.all(), settings
 
 
 @pytest.mark.parametrize(
