@@ -8,7 +8,7 @@ every program and writes it there, the second loads it. Per run: the wall time o
 command (imports, checks, compiles, integration, writing), the seconds its programs took to
 compile or load (the command's own "compiled in" / "loaded from the compile cache" lines
 summed), and how many programs each. `main` is `jaxarm reproduce` as the README runs it
-(1000 s, about a quarter of an hour a run on 2 cores).
+(1000 s, several minutes a run on 2 cores).
 """
 
 from __future__ import annotations

@@ -47,8 +47,8 @@ def setup(arm, horizon, dynamics="recursive", integrator="rk4"):
     if not ja.Integrator(integrator).adaptive:  # a fixed step (RK4, ROS2)
         adaptive = dict(integrator=integrator)
     else:
-        adaptive = dict(**{**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator},
-                        differentiable=True, max_evaluations=GRADIENT_BUDGET)  # fmt: skip
+        adaptive = {**ja.paper.REPRODUCE_INTEGRATION, "integrator": integrator,
+                    "differentiable": True, "max_evaluations": GRADIENT_BUDGET}  # fmt: skip
     config = ja.SimConfig(
         horizon=horizon, path_duration=1000.0, record=False, smooth=True, dynamics=dynamics,
         **adaptive,
