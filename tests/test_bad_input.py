@@ -260,3 +260,32 @@ def test_the_python_api_refuses_mixed_dtypes_and_malformed_fields(arm):
     for make, named in bad:
         with pytest.raises(ValueError, match=named):
             make()
+
+
+@pytest.mark.parametrize("name", ["smooth", "record", "differentiable"])
+@pytest.mark.parametrize("value", ["no", "False", 0, 1, None, 1.0])
+def test_a_switch_takes_true_or_false_only(name, value):
+    # "no" is truthy: read as a bool it switched the smoothed laws (or the records) on
+    with pytest.raises(ValueError, match=f"SimConfig.{name} must be True or False, got"):
+        ja.SimConfig(**{name: value})
+    assert getattr(ja.SimConfig(**{name: np.bool_(True)}), name) is True
+
+
+@pytest.mark.parametrize("name, value", [
+    ("horizon", np.float32(2.0)), ("step", np.float64(0.01)), ("record_interval", np.float64(0.05)),
+    ("path_duration", np.float32(500.0)), ("control_period", np.float64(0.01)),
+    ("rtol", np.float64(1e-5)),
+])  # fmt: skip
+def test_a_number_is_no_bool_and_a_numpy_scalar_is_a_number(name, value):
+    with pytest.raises(ValueError, match=f"SimConfig.{name} must be"):
+        ja.SimConfig(**{name: True})  # True == 1: it ran a 1 s horizon
+    kept = ja.SimConfig(**{"horizon": 2.0, name: value})
+    assert type(getattr(kept, name)) is float and getattr(kept, name) == float(value)
+
+
+def test_a_flooded_flag_that_is_no_bool_is_refused_in_load_urdf(tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_text(ja.to_urdf(ja.paper_arm()))
+    body = ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.1, flooded="no")  # "no" is truthy
+    with pytest.raises(ValueError, match="cylinder_flooded must be .* booleans"):
+        ja.load_urdf(str(path), cylinders={"link3": [body]})

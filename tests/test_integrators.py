@@ -227,7 +227,8 @@ def test_an_adaptive_batch_is_its_runs_one_at_a_time(arm):
 
 @pytest.mark.parametrize("bad", [dict(integrator="euler"), dict(max_evaluations=0),
                                  dict(rtol=0.0), dict(atol=-1.0), dict(stability_streak=-1),
-                                 dict(stability_streak=2.5)])  # fmt: skip
+                                 dict(stability_streak=2.5), dict(rtol=2.0),
+                                 dict(atol=1.0)])  # fmt: skip
 def test_bad_integrator_settings_are_refused_by_name(bad):
     (name,) = bad
     with pytest.raises(ValueError, match=f"SimConfig.{name}"):

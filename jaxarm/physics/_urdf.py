@@ -492,7 +492,7 @@ def load_urdf(
         cylinder_end=np.array([c[2] for c in cylinder_rows]).reshape(k, 3),
         cylinder_diameter=np.array([float(c.diameter) for c in bodies_k]).reshape(k),
         cylinder_link=[c[0] for c in cylinder_rows],
-        cylinder_flooded=[bool(c.flooded) for c in bodies_k],
+        cylinder_flooded=[c.flooded for c in bodies_k],  # make_arm checks they are booleans
         link_mass=np.array([m.mass for m in masses]),
         link_com=np.stack([m.com for m in masses]),
         link_inertia=np.stack([m.inertia for m in masses]),

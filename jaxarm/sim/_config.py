@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+
+import numpy as np
 
 from ..base._enums import Dynamics, Integrator, TimeLaw, parse
 from ..base._smooth import Smoothing
@@ -100,6 +103,15 @@ class SimConfig:
     stability_streak: int = 8
 
     def __post_init__(self):
+        for name in ("smooth", "record", "differentiable"):  # "no" is truthy: refuse it
+            value = getattr(self, name)
+            if not _is_bool(value):
+                raise ValueError(f"SimConfig.{name} must be True or False, got {value!r}")
+            object.__setattr__(self, name, bool(value))
+        for name in _NUMBERS:  # a NumPy scalar reads as its float; a bool is no number
+            value = getattr(self, name)
+            if isinstance(value, numbers.Real) and not _is_bool(value):
+                object.__setattr__(self, name, float(value))
         object.__setattr__(self, "dynamics", parse(Dynamics, self.dynamics, "SimConfig.dynamics"))
         object.__setattr__(
             self, "integrator", parse(Integrator, self.integrator, "SimConfig.integrator")
@@ -114,22 +126,23 @@ class SimConfig:
             raise ValueError(
                 f"SimConfig.stability_streak must be a non-negative integer, got {streak!r}"
             )
-        names = ("horizon", "step", "record_interval", "divergence_bound", "speed_bound",
-                 "settle_tolerance", "rtol", "atol")  # fmt: skip
-        for name in names:
+        for name in _POSITIVE:
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            if not (isinstance(value, float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"SimConfig.{name} must be a positive number, got {value!r}")
+        for name in ("rtol", "atol"):  # below 1: a relative tolerance of 2 accepts anything
+            if getattr(self, name) >= 1:
+                raise ValueError(f"SimConfig.{name} must be below 1, got {getattr(self, name)!r}")
         duration = self.path_duration
         if duration is not None and not (
-            isinstance(duration, int | float) and math.isfinite(duration) and duration > 0
+            isinstance(duration, float) and math.isfinite(duration) and duration > 0
         ):
             raise ValueError(
                 f"SimConfig.path_duration must be a positive number or None, got {duration!r}"
             )
         if self.control_period is not None:
             period = self.control_period
-            if not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
+            if not (isinstance(period, float) and math.isfinite(period) and period > 0):
                 raise ValueError(
                     f"SimConfig.control_period must be None or a positive number, got {period!r}"
                 )
@@ -201,6 +214,16 @@ class SimConfig:
     def active_smoothing(self) -> Smoothing | None:
         """The smoothing the laws and metrics use: None for the laws as printed."""
         return self.smoothing if self.smooth else None
+
+
+# The positive numbers of a SimConfig, and those that may also be None.
+_POSITIVE = ("horizon", "step", "record_interval", "divergence_bound", "speed_bound",
+             "settle_tolerance", "rtol", "atol")  # fmt: skip
+_NUMBERS = (*_POSITIVE, "path_duration", "control_period")
+
+
+def _is_bool(value) -> bool:
+    return isinstance(value, bool | np.bool_)
 
 
 def _divides(small: float, big: float) -> bool:
