@@ -148,6 +148,7 @@ def test_tune_checks_its_output_and_config_before_training(tmp_path, capsys):
         ({"controller": 4, "gains": ["c1", "eps_r"]}, "tune.gains: eps_r starts at 0 in case 4"),
         ({"heldout_horizon": 1000.03}, "tune.heldout_horizon"),
         ({"heldout_seed_offset": -1}, "heldout_seed_offset"),
+        ({"heldout_seed_offset": 0}, "heldout_seed_offset"),  # held out = trained on
         ({"speed": 3}, "tune.'speed'"),
     ]
     for table, named in bad:

@@ -23,7 +23,6 @@ from ..sim._config import PAPER_DURATION
 from ..variants._config import SweepConfig, load_sweep_config
 from ..variants._validate import (
     controller,
-    non_negative_int,
     non_negative_number,
     one_of,
     positive_int,
@@ -45,7 +44,8 @@ class TuneConfig(NamedTuple):
         schedule: "constant" or "cosine".
         clip_norm: global-norm clipping of the raw gradient.
         train_variants, heldout_variants: variants trained on and held out.
-        heldout_seed_offset: the held-out variants use seed + this.
+        heldout_seed_offset: the held-out variants use seed + this (at least 1: at 0 they
+            would be the training variants).
         horizon: training rollouts, s (of the variants config's path: the paper's
             1000 s scenario, or its own [arm] and [path] over its `path_duration`).
         heldout_horizon: report rollouts, s.
@@ -91,7 +91,7 @@ DEFAULTS = dict(
 _CHECKS = dict(
     controller=controller, iterations=positive_int, learning_rate=positive_number,
     clip_norm=positive_number, train_variants=positive_int, heldout_variants=positive_int,
-    heldout_seed_offset=non_negative_int, horizon=positive_number,
+    heldout_seed_offset=positive_int, horizon=positive_number,  # 0: held out = trained on
     heldout_horizon=positive_number,
 )  # fmt: skip
 
