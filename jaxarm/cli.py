@@ -156,8 +156,9 @@ def _tune(args) -> int:
     from .tuning._config import load_tune_config, tuning_problem
     from .tuning._report import compare_gains, plot_loss, tune_report
     from .tuning._tune import make_optimizer, save_gains, tune
-    from .variants._validate import positive_int
+    from .variants._validate import non_negative_int, positive_int
 
+    non_negative_int("--seed", args.seed)  # before the folder exists, not inside its lock
     tc = load_tune_config(args.config)
     if args.iterations is not None:
         tc = tc._replace(iterations=positive_int("--iterations", args.iterations))

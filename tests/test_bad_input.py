@@ -139,6 +139,10 @@ def test_tune_checks_its_output_and_config_before_training(tmp_path, capsys):
     tune_toml = os.path.join(ROOT, "sweeps", "tune.toml")
     code, err = run_cli(["tune", tune_toml, "--out", str(a_file)], capsys)
     assert_one_line_error(code, err, "tune")
+    out = tmp_path / "not yet"  # a bad seed is refused before the folder or its lock exists
+    code, err = run_cli(["tune", tune_toml, "--seed", "-1", "--out", str(out)], capsys)
+    assert_one_line_error(code, err, "tune")
+    assert "--seed" in err and not out.exists()
     base = {"variants": "tune_variants.toml"}
     bad = [
         ({"learning_rate": math.inf}, "tune.learning_rate"),
