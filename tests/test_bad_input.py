@@ -294,3 +294,12 @@ def test_a_flooded_flag_that_is_no_bool_is_refused_in_load_urdf(tmp_path):
     body = ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.1, flooded="no")  # "no" is truthy
     with pytest.raises(ValueError, match="cylinder_flooded must be .* booleans"):
         ja.load_urdf(str(path), cylinders={"link3": [body]})
+
+
+def test_a_reference_for_another_record_interval_is_refused_by_the_jitted_run(arm):
+    # 1 s at 0.01 s: 201 samples whether the records come every 0.05 s or every 0.1 s
+    made = ja.SimConfig(horizon=1.0, record_interval=0.05)
+    other = ja.SimConfig(horizon=1.0, record_interval=0.1)
+    reference = ja.make_reference(arm, made)
+    with pytest.raises(ValueError, match="record_interval"):
+        ja.simulate_jit(arm, ja.paper_case(4), reference, other)

@@ -462,8 +462,23 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
     return (advance_sampled if sampled else advance), (index, t_end), solver0
 
 
-simulate_jit = lazy_jit(simulate, static_argnames="config")
-simulate_jit.__doc__ = "`simulate`, jitted (config static): one run, compiled once per config."
+_simulate_compiled = lazy_jit(simulate, static_argnames="config")
+
+
+def simulate_jit(
+    arm: Arm,
+    case: Case,
+    reference: Reference,
+    config: SimConfig,
+    model_arm: Arm | None = None,
+    progress: ProgressChannel | None = None,
+) -> Rollout:
+    """`simulate`, jitted (config static): one run, compiled once per config. The
+    reference's settings are checked here, where they are concrete: inside the jit only its
+    length is known, and references for two configs can have the same length (a record
+    interval twice as long over the same horizon)."""
+    check_reference_for(reference, config)
+    return _simulate_compiled(arm, case, reference, config, model_arm, progress)
 
 
 def vmap_simulate(batch_arm: bool) -> Callable[..., Rollout]:
