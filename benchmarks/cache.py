@@ -30,7 +30,11 @@ COMMANDS = {
     "reproduce-20": ["reproduce", "--horizon", "20"],
     "main": ["reproduce"],
 }
-_LINE = re.compile(r"^(\S+): (compiled|loaded from the compile cache) in ([\d.]+) s$", re.M)
+# The CLI's last line on stderr sums every program it compiled or loaded.
+_SUMMARY = re.compile(
+    r"^programs: (\d+) compiled in ([\d.]+) s, (\d+) loaded from the compile cache in ([\d.]+) s$",
+    re.M,
+)
 
 
 def run_once(argv: list[str], out: str, cache: str) -> dict:
@@ -42,11 +46,10 @@ def run_once(argv: list[str], out: str, cache: str) -> dict:
     wall = time.perf_counter() - tic
     if proc.returncode not in (0, 3):  # 3: reproduce wrote its results, a case diverged
         raise SystemExit(f"{' '.join(argv)} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
-    lines = _LINE.findall(proc.stderr)
-    compiled = [float(s) for _, how, s in lines if how == "compiled"]
-    loaded = [float(s) for _, how, s in lines if how != "compiled"]
-    return dict(wall_s=wall, compile_s=sum(compiled), compiled=len(compiled),
-                load_s=sum(loaded), loaded=len(loaded))  # fmt: skip
+    (summary,) = _SUMMARY.findall(proc.stderr)
+    compiled, compile_s, loaded, load_s = summary
+    return dict(wall_s=wall, compile_s=float(compile_s), compiled=int(compiled),
+                load_s=float(load_s), loaded=int(loaded))  # fmt: skip
 
 
 def measure(commands=("smoke-sweep", "reproduce-20")) -> dict:

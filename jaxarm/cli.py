@@ -396,8 +396,11 @@ def main(argv=None) -> int:
 
     try:
         _use_compile_cache(args)
-        with CompileReport(logging.getLogger("jaxarm").info):
-            return args.run(args)
+        log = logging.getLogger("jaxarm").info
+        with CompileReport(log) as report:
+            code = args.run(args)
+        log(report.summary())
+        return code
     except ValueError as err:  # bad input: say what, no traceback
         _say_error(f"jaxarm {args.command}: error: {_message(err)}")
         return 2

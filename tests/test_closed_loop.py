@@ -1,6 +1,7 @@
 """The closed loop of Section 4: the paper's qualitative results and bad input."""
 
 import dataclasses
+import io
 import re
 
 import jax.numpy as jnp
@@ -112,13 +113,35 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
     with CompileEvents() as events:
         loud = ja.simulate_batch(arm, cases, reference, config, progress=second.append).metrics
     assert events.compiled == []  # a new sink, no compile
-    step = ja.sim.PROGRESS_EVERY * config.record_interval
-    assert first == second == pytest.approx([step, 2 * step])  # every 100 records of 0.05 s
-    # Reporting changes nothing but the program: XLA may fuse the two differently, and so
-    # round differently (1e-14 after 10 s under the suite's flags).
+    # 201 rows (records of 0.05 s) in 3 segments of 67: a report after each, the last at the horizon
+    rows = config.num_records + 1
+    assert -(-rows // ja.sim.PROGRESS_EVERY) == 3
+    assert first == second == pytest.approx([67 * 0.05, 134 * 0.05, 10.0])
+    # The segments run the single scan's arithmetic row by row: bit for bit under jaxarm's
+    # options; XLA may fuse the two programs differently, and so round differently, under
+    # the suite's flags (1.5e-14 after 10 s).
     tree_allclose(loud, quiet, rtol=1e-12, atol=1e-300)
     with pytest.raises(ValueError, match="progress must be callable"):
         ja.simulate_batch(arm, cases, reference, config, progress="bar")
+
+
+def test_a_batch_with_progress_compiles_programs_the_persistent_cache_keeps(arm):
+    """JAX neither writes nor reads a program with a host callback in its persistent
+    cache: the segments' programs must have none (the traced channel's program has)."""
+    from jaxarm.sim._closed_loop import _simulate_batch, closed_loop_segment, closed_loop_start
+
+    config = ja.SimConfig(horizon=10.0, path_duration=1000.0, record=False)
+    reference = ja.make_reference(arm, config)
+    cases = ja.stack([ja.paper_case(4), ja.paper_case(2)])
+    fs0, carry = closed_loop_start(arm, cases, reference, config, False, None)
+    lowered = [
+        closed_loop_start.lower(arm, cases, reference, config, False, None),
+        closed_loop_segment.lower(arm, cases, reference, config, False, None, fs0, carry, 0, 67),
+    ]
+    assert not [x for x in lowered if "callback" in x.as_text()]
+    with ja.sim.progress_channel(lambda t: None) as channel:
+        traced = _simulate_batch.lower(arm, cases, reference, config, False, None, channel)
+    assert "callback" in traced.as_text()
 
 
 def test_unstack_inverts_stack_and_tuned_gains_reach_their_controller_only():
@@ -143,3 +166,11 @@ def test_a_reference_made_for_another_config_is_refused(arm):
             ja.simulate_batch(arm, cases, reference, config)
         with pytest.raises(ValueError, match="made for another SimConfig|samples"):
             ja.simulate(arm, ja.paper_case(4), reference, config)
+
+
+def test_a_progress_line_without_a_rate_yet_prints_no_nan():
+    stream = io.StringIO()
+    line = ja.sim.Progress(10.0, "cases", "s", stream)
+    line.update(0.0)
+    line.close()
+    assert "nan" not in stream.getvalue() and "eta --" in stream.getvalue()

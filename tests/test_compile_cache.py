@@ -16,7 +16,7 @@ from jaxarm.cli import build_parser
 
 # The smallest sweep: one variant of case 4 over 0.1 s; compiling is all its time. (A sweep
 # reports progress between chunks, from the host, so its chunk program has no host callback
-# and JAX can cache it; reproduce's batch reports from inside and is compiled anew.)
+# and JAX can cache it; so do reproduce's segments, tests/test_closed_loop.py.)
 SWEEP = """
 [sweep]
 controllers = [4]
@@ -44,7 +44,7 @@ def test_a_second_process_loads_what_the_first_compiled(tmp_path):
     first = cli(config, tmp_path / "first", env)
     assert first.returncode == 0, first.stderr
     compiled = re.findall(r"^(\w+): compiled in ([\d.]+) s$", first.stderr, re.M)
-    assert compiled and "loaded from the compile cache" not in first.stderr, first.stderr
+    assert compiled and not re.search(r"^\w+: loaded", first.stderr, re.M), first.stderr
     slow = {name for name, seconds in compiled if float(seconds) >= 1.2}  # cached for sure
     assert slow, first.stderr
     # the default folder, named by the versions, under $XDG_CACHE_HOME/jaxarm
@@ -57,6 +57,11 @@ def test_a_second_process_loads_what_the_first_compiled(tmp_path):
     assert second.returncode == 0, second.stderr
     loaded = re.findall(r"^(\w+): loaded from the compile cache in [\d.]+ s$", second.stderr, re.M)
     assert slow <= set(loaded), second.stderr
+    # every program is cached, the small ones too: the second run compiles none
+    summary = re.findall(
+        r"^programs: (\d+) compiled in [\d.]+ s, (\d+) loaded", second.stderr, re.M
+    )
+    assert summary and summary[-1][0] == "0" and int(summary[-1][1]) > len(slow), second.stderr
     table = lambda run: (tmp_path / run / "variants.csv").read_text()
     assert table("first") == table("second")
 

@@ -82,9 +82,13 @@ def lazy_jit(fn: Callable | None = None, **jit_kwargs):
 # folder (any other value).
 ENV = "JAXARM_COMPILE_CACHE"
 _OFF = {"off", "0", "false", "no"}
-# Programs that compile faster than this are not written to the cache (JAX's own default):
-# loading them would cost about as much as compiling them.
-MIN_COMPILE_SECONDS = 1.0
+# Every program is written to the cache, however fast it compiles (JAX's own default skips
+# those under 1 s, for remote file systems): a run's small programs (the reference, the
+# initial IK, random draws) together take seconds to compile, and each loads from a local
+# disk in milliseconds.
+MIN_COMPILE_SECONDS = 0.0
+# Programs that compile in less than this are not named on the progress output, one by one.
+REPORT_MIN_SECONDS = 1.0
 
 
 def default_cache_dir() -> str:
@@ -112,11 +116,11 @@ def cache_setting() -> str | None:
 def enable_compile_cache(path: str | os.PathLike | None = None) -> str:
     """Turns on JAX's persistent compilation cache and returns its folder.
 
-    Programs that take at least `MIN_COMPILE_SECONDS` to compile are written there, and every
-    later process that compiles the same program (same code, shapes, settings, JAX and
-    jaxlib) loads it instead. Call it once, before the first jitted call; a folder that JAX
-    already uses (`JAX_COMPILATION_CACHE_DIR`, or an earlier call) is kept, since JAX reads
-    the setting once per process.
+    Every program is written there (`MIN_COMPILE_SECONDS`), and every later process that
+    compiles the same program (same code, shapes, settings, JAX and jaxlib) loads it
+    instead. Call it once, before the first jitted call; a folder that JAX already uses
+    (`JAX_COMPILATION_CACHE_DIR`, or an earlier call) is kept, since JAX reads the setting
+    once per process.
 
     Args:
         path: the folder (created if missing); default `default_cache_dir()`.
@@ -133,36 +137,54 @@ def enable_compile_cache(path: str | os.PathLike | None = None) -> str:
     return folder
 
 
-# JAX's monitoring events: the span of each program's compile (a cache hit included) and the
-# hit itself, recorded inside that span.
+# JAX's monitoring events: the span of each program's compile (a cache hit included), the
+# hit itself and, with it, the compile time the cache entry saved and its retrieval's time,
+# all recorded inside that span.
 _COMPILE = "/jax/core/compile/backend_compile_duration"
 _HIT = "/jax/compilation_cache/cache_hits"
+_SAVED = "/jax/compilation_cache/compile_time_saved_sec"
+_RETRIEVAL = "/jax/compilation_cache/cache_retrieval_time_sec"
 
 
 class CompileReport:
     """Says, for each program XLA compiles while it is active, "NAME: compiled in X s" or
-    "NAME: loaded from the compile cache in X s" to `say` (programs that compile in under
-    `min_seconds` are not reported: they are not cached either). Use as a context manager;
-    `events` keeps (name, seconds, from_cache) of every program."""
+    "NAME: loaded from the compile cache in X s" to `say`. Programs that compiled in under
+    `min_seconds` are not named (a loaded one by the compile time its entry records, whole
+    seconds), but they are counted: `summary()` sums every program. Use as a context
+    manager; `events` keeps (name, seconds, from_cache) of every program."""
 
-    def __init__(self, say: Callable[[str], None], min_seconds: float = MIN_COMPILE_SECONDS):
+    def __init__(self, say: Callable[[str], None], min_seconds: float = REPORT_MIN_SECONDS):
         self.say, self.min_seconds = say, min_seconds
         self.events: list[tuple[str, float, bool]] = []
         self._hit = False
+        self._first_compile = 0.0  # of the program being loaded: its entry's compile time
 
     def _on_event(self, event: str, **_) -> None:
         if event == _HIT:
             self._hit = True
 
     def _on_duration(self, event: str, seconds: float, fun_name: str | None = None, **_):
+        if event in (_SAVED, _RETRIEVAL):  # their sum is the compile time the entry records
+            self._first_compile += seconds
+            return
         if event != _COMPILE:
             return
         hit, self._hit = self._hit, False
+        first_compile, self._first_compile = self._first_compile, 0.0
         name = _program_name(fun_name)
         self.events.append((name, seconds, hit))
-        if seconds >= self.min_seconds or hit:
+        if (first_compile if hit else seconds) >= self.min_seconds:
             how = "loaded from the compile cache" if hit else "compiled"
             self.say(f"{name}: {how} in {seconds:.1f} s")
+
+    def summary(self) -> str:
+        """'programs: N compiled in X s, M loaded from the compile cache in Y s'."""
+        compiled = [s for _, s, hit in self.events if not hit]
+        loaded = [s for _, s, hit in self.events if hit]
+        return (
+            f"programs: {len(compiled)} compiled in {sum(compiled):.1f} s, "
+            f"{len(loaded)} loaded from the compile cache in {sum(loaded):.1f} s"
+        )
 
     def __enter__(self) -> CompileReport:
         import jax

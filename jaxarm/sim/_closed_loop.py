@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..base._budget import check_records
 from ..base._carry import zeros_like_carry
@@ -39,7 +40,7 @@ from ._integrate import rk4_step, ros2_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
 from ._path import Reference, check_reference_for, solve_task
-from ._progress import ProgressChannel, progress_channel, report_progress
+from ._progress import ProgressChannel, report_progress
 
 PROGRESS_EVERY = 100  # records between two progress reports
 
@@ -250,9 +251,28 @@ def simulate(
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
     check_joint_counts(arm, case, reference, model_arm)
     check_reference_for(reference, config)
+    state0, fs0 = _start(arm, case, reference)
+    outer, rows, carry0 = _loop(arm, case, reference, config, model_arm, state0, fs0, progress)
+    with jax.named_scope("closed_loop_scan"):
+        carry, records = jax.lax.scan(outer, carry0, rows)
+    return Rollout(records, _finish(case, reference, config, carry))
+
+
+def _start(arm: Arm, case: Case, reference: Reference):
+    """The initial state (`initial_state`) and f_s(0), the surface's offset at t = 0."""
     state0 = initial_state(arm, case, reference)
     error0 = state0.q - reference.q[0]
     fs0 = (state0.qd - reference.qd[0]) + case.gains.c0 * error0
+    return state0, fs0
+
+
+def _loop(arm, case, reference, config, model_arm, state0, fs0, progress=None):
+    """The closed loop as one scan: (its body, its rows, its initial carry).
+
+    The carry is (state, metric accumulators, grid index, integrator's carry); row k
+    holds the integrator's inputs from record k to record k + 1 (see `_fixed_step`,
+    `_adaptive`). `simulate` scans it whole; `simulate_batch` with a progress sink
+    scans it in segments (`_segment`)."""
     plant, model = _plant_and_model(arm, model_arm, config)
     rhs = lambda u, x, implicit=None: _loop_dynamics(
         plant, model, case, config, fs0, u, x, implicit
@@ -284,13 +304,33 @@ def simulate(
         return (next_state, acc, k, solver), record
 
     acc0 = _metrics.start(zeros_like_carry(state0.q[0]), state0.q.shape[-1])
-    with jax.named_scope("closed_loop_scan"):
-        (last, acc, _, _), records = jax.lax.scan(outer, (state0, acc0, 0, solver0), rows)
+    return outer, rows, (state0, acc0, jnp.zeros((), jnp.int32), solver0)
+
+
+def _finish(case: Case, reference: Reference, config: SimConfig, carry) -> Metrics:
+    """The metrics of a finished loop, from its last carry."""
+    last, acc, _, _ = carry
     acc = _metrics.watch_speed(acc, last.qd)  # at the end: inside the scan it cost 45 %
-    onset = case.disturbance.onset
-    metrics = _metrics.finish(acc, config.divergence_bound, onset, r + 1, config.speed_bound,
-                              reference.time[2 * config.substeps * r])  # fmt: skip
-    return Rollout(records, metrics)
+    r = config.num_records
+    return _metrics.finish(acc, config.divergence_bound, case.disturbance.onset, r + 1,
+                           config.speed_bound, reference.time[2 * config.substeps * r])  # fmt: skip
+
+
+def _segment(arm, case, reference, config, model_arm, fs0, carry, first, span: int):
+    """Rows first .. first + span - 1 of the loop's scan, from `carry`: (carry, records).
+    Rows past the last leave the carry as it is (their records are dropped by the
+    caller), so that every segment has one shape and one compiled program."""
+    outer, rows, _ = _loop(arm, case, reference, config, model_arm, carry[0], fs0)
+    count = config.num_records + 1
+
+    def body(c, i):
+        j = first + i
+        row = jax.tree.map(lambda a: a[jnp.minimum(j, count - 1)], rows)
+        after, record = outer(c, row)
+        return jax.tree.map(lambda a, b: jnp.where(j < count, a, b), after, c), record
+
+    with jax.named_scope("closed_loop_segment"):
+        return jax.lax.scan(body, carry, jnp.arange(span))
 
 
 def _sample(case: Case, reference: Reference, config: SimConfig, acc, state, signals, k):
@@ -496,6 +536,70 @@ def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, progres
     return vmap_simulate(batch_arm)(arm, cases, reference, config, model_arm, progress)
 
 
+def _arm_axis(batch_arm: bool):
+    return 0 if batch_arm else None
+
+
+def _begin(arm, case, reference, config, model_arm):
+    """(f_s(0), the loop's initial carry) of one run."""
+    state0, fs0 = _start(arm, case, reference)
+    return fs0, _loop(arm, case, reference, config, model_arm, state0, fs0)[2]
+
+
+@lazy_jit(static_argnames=("config", "batch_arm"))
+def closed_loop_start(arm, cases, reference, config, batch_arm, model_arm):
+    """`_begin` for a batch: each variant's f_s(0) and initial carry."""
+    axes = (_arm_axis(batch_arm), 0, None, None, None)
+    return jax.vmap(_begin, in_axes=axes)(arm, cases, reference, config, model_arm)
+
+
+@lazy_jit(static_argnames=("config", "batch_arm", "span"))
+def closed_loop_segment(arm, cases, reference, config, batch_arm, model_arm, fs0, carry, first,
+                        span):  # fmt: skip
+    """`_segment` for a batch; `first` is traced, so every segment runs one program."""
+    axes = (_arm_axis(batch_arm), 0, None, None, None, 0, 0, None, None)
+    return jax.vmap(_segment, in_axes=axes)(
+        arm, cases, reference, config, model_arm, fs0, carry, first, span
+    )
+
+
+@lazy_jit(static_argnames=("config",))
+def closed_loop_finish(cases, reference, config, carry):
+    """`_finish` for a batch."""
+    return jax.vmap(_finish, in_axes=(0, None, None, 0))(cases, reference, config, carry)
+
+
+def _simulate_batch_in_segments(arm, cases, reference, config, batch_arm, model_arm, progress):
+    """`_simulate_batch`, with the horizon run in segments of about `PROGRESS_EVERY`
+    records and `progress` called from here between them.
+
+    A report from inside the compiled scan (`jax.debug.callback`) would put a host
+    callback into the program, and JAX neither writes nor reads such a program in its
+    persistent compilation cache: every process would compile it again. Segments keep
+    the programs free of callbacks (start, one segment program for every segment, finish)
+    and give the host a point between them to report and to be interrupted at. The
+    arithmetic is the single scan's, row by row."""
+    count = config.num_records + 1  # scan rows: one per record
+    segments = -(-count // PROGRESS_EVERY)
+    span = -(-count // segments)  # the last segment is padded by fewer than `segments` rows
+    fs0, carry = closed_loop_start(arm, cases, reference, config, batch_arm, model_arm)
+    times = np.asarray(reference.time)
+    last = 2 * config.substeps * config.num_records
+    parts = []
+    for s in range(segments):
+        carry, records = closed_loop_segment(
+            arm, cases, reference, config, batch_arm, model_arm, fs0, carry, s * span, span
+        )
+        jax.block_until_ready(carry)
+        parts.append(records)
+        progress(float(times[min(2 * config.substeps * (s + 1) * span, last)]))
+    metrics = closed_loop_finish(cases, reference, config, carry)
+    records = None
+    if config.record:
+        records = jax.tree.map(lambda *xs: jnp.concatenate(xs, axis=1)[:, :count], *parts)
+    return Rollout(records, metrics)
+
+
 def simulate_batch(
     arm: Arm,
     cases: Case,
@@ -513,9 +617,12 @@ def simulate_batch(
         config: static settings.
         model_arm: one arm for the controller's model, shared by the batch
             (default: each variant's plant).
-        progress: called with the simulated time (s) every `PROGRESS_EVERY`
-            records, e.g. `jaxarm.Progress(config.horizon).update`; changing it
-            does not recompile.
+        progress: called with the simulated time (s) about every `PROGRESS_EVERY`
+            records and at the end, e.g. `jaxarm.Progress(config.horizon).update`. The
+            horizon then runs in segments of that many records, from the host (three
+            small programs instead of one, each cached across processes like any
+            other); changing the sink does not recompile, and the results are the
+            same as without it.
 
     Returns:
         `Rollout` with a leading batch axis on every array.
@@ -530,6 +637,7 @@ def simulate_batch(
     check_records(config, batch)
     if progress is None:
         return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, None)
-    with progress_channel(progress) as channel:
-        out = _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, channel)
-        return jax.block_until_ready(out)  # every report arrives while the channel is open
+    if not callable(progress):
+        raise ValueError(f"progress must be callable with the simulated time, got {progress!r}")
+    return _simulate_batch_in_segments(arm, cases, reference, config, batch_arm, model_arm,
+                                       progress)  # fmt: skip

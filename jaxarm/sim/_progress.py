@@ -56,11 +56,11 @@ class Progress:
             rate = (self.done - self._first[1]) / span
         else:
             rate = self.done / elapsed if elapsed > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
+        eta = f"{(self.total - self.done) / rate:.0f}s" if rate > 0 else "--"
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         self.stream.write(
             f"\r{self.label} [{bar}] {100 * frac:5.1f}% {self.done:g}/{self.total:g} {self.unit}"
-            f"  {rate:.3g} {self.unit}/s  elapsed {elapsed:.0f}s  eta {eta:.0f}s  "
+            f"  {rate:.3g} {self.unit}/s  elapsed {elapsed:.0f}s  eta {eta}  "
         )
         self.stream.flush()
 
