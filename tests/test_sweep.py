@@ -8,6 +8,7 @@ batch without a run (they double the compiled program), and the 8-device run
 starts in a subprocess first, so that it compiles while this process does.
 """
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -339,6 +340,18 @@ def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path):
                               ja.make_reference(ja.paper_arm(), sim), sim,
                               model_arm=ja.paper_arm()).metrics  # fmt: skip
     assert float(t["E_t"][row]) == pytest.approx(float(alone.e_t[0]), rel=1e-9)
+    # worst_errors.png re-runs it at the step its figures came from: at the sweep's own
+    # step its trajectory is the integrator's blow-up
+    from jaxarm.sweep._sweep import _worst_records
+
+    variants = ja.variants.make_variants(parse(CONFIRMING), seed=0)
+    run = int(np.flatnonzero(~case1)[row])
+    records = _worst_records(variants, everything, {4: run})[run]
+    sim = dataclasses.replace(sim, record=True)
+    quarter = ja.simulate_batch(plant, ja.stack([ja.paper_case(4)]),
+                                ja.make_reference(ja.paper_arm(), sim), sim,
+                                model_arm=ja.paper_arm()).records  # fmt: skip
+    np.testing.assert_allclose(records.position, quarter.position[0], rtol=1e-9, atol=1e-12)
 
 
 def test_sharded_over_8_devices_equals_one_device(baseline, sharded):

@@ -217,9 +217,33 @@ def _manifest(variants: Variants) -> dict:
     )
 
 
+def _worst_records(variants: Variants, table: dict, worst: dict[int, int]) -> dict[int, object]:
+    """run index -> its records (NumPy), re-run under the settings its metrics came from: a
+    run flagged `integration_limit` under a fixed step has the confirming run's metrics
+    (`SimConfig.confirming`), and its trajectory at the sweep's own step is the
+    integrator's, not the system's."""
+    sim = variants.config.sim
+    finer = sim.confirming()
+    limited = np.asarray(table["integration_limit"], bool)
+    groups: dict[object, list[int]] = {}
+    for row in worst.values():
+        settings = finer if finer is not None and limited[row] else sim
+        groups.setdefault(settings, []).append(row)
+    out = {}
+    for settings, rows in groups.items():
+        batch = variant_batch(variants, np.asarray(rows))
+        settings = dataclasses.replace(settings, record=True)
+        reference = variants.config.scene.reference(variants.arm, settings)
+        records = simulate_batch(batch.arm, batch.cases, reference, settings, batch.model_arm)
+        for i, row in enumerate(rows):
+            out[row] = jax.tree.map(lambda x, i=i: np.asarray(x[i]), records.records)
+    return out
+
+
 def write_plots(variants: Variants, table: dict, out_dir: str) -> list[str]:
     """The CDF and sensitivity plots, and worst_errors.png: the worst variant of each
-    controller re-run with records (one more compile).
+    controller re-run with records, under the settings its figures came from (a run at
+    the integration limit: the confirming step), one more compile each.
 
     Args:
         variants: from `make_variants`.
@@ -236,16 +260,10 @@ def write_plots(variants: Variants, table: dict, out_dir: str) -> list[str]:
     paths += plot_sensitivity(table, list(config.params), config.controllers, out_dir)
     worst = worst_runs(table, config.controllers)
     if worst:
-        rows = np.asarray(list(worst.values()))
-        batch = variant_batch(variants, rows)
-        sim = dataclasses.replace(config.sim, record=True)
-        reference = config.scene.reference(variants.arm, config.sim)
-        records = simulate_batch(batch.arm, batch.cases, reference, sim, batch.model_arm).records
+        records = _worst_records(variants, table, worst)
         runs = {
-            f"case {c}, variant {row // len(config.controllers)}": jax.tree.map(
-                lambda x, i=i: np.asarray(x[i]), records
-            )
-            for i, (c, row) in enumerate(worst.items())
+            f"case {c}, variant {row // len(config.controllers)}": records[row]
+            for c, row in worst.items()
         }
         title = f"sweep {config.name}: worst variant per controller (largest E_t)"
         paths.append(errors(runs, title, os.path.join(out_dir, "worst_errors.png")))
