@@ -8,6 +8,7 @@ import json
 import math
 import os
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -303,3 +304,54 @@ def test_a_reference_for_another_record_interval_is_refused_by_the_jitted_run(ar
     reference = ja.make_reference(arm, made)
     with pytest.raises(ValueError, match="record_interval"):
         ja.simulate_jit(arm, ja.paper_case(4), reference, other)
+
+
+# -- an arm's bodies: every joint moves some inertia, every inertia is a body's --------------
+
+
+def _three_links(mass, inertia, **changes):
+    """A hand-built three-joint arm with given inertials (and no bodies in the water)."""
+    offset, rotation = ja.dh_placements([(0.0, 0.0, 0.3), (np.pi / 2, 0.0, 0.0), (0.0, 0.5, 0.0)])
+    return ja.make_arm(
+        joint_offset=offset, joint_rotation=rotation, cylinder_start=np.zeros((0, 3)),
+        cylinder_end=np.zeros((0, 3)), cylinder_diameter=np.zeros(0), cylinder_link=[],
+        link_mass=np.asarray(mass, float), link_com=np.tile([0.2, 0.0, 0.0], (3, 1)),
+        link_inertia=np.asarray(inertia, float), **changes,
+    )  # fmt: skip
+
+
+_SOUND = np.tile(np.diag([0.01, 0.02, 0.025]), (3, 1, 1))
+
+
+def test_an_arm_whose_last_link_has_no_body_is_refused():
+    """Its mass matrix is singular: simulate ran into NaN and reported a divergence."""
+    inertia = _SOUND.copy()
+    inertia[2] = 0.0
+    with pytest.raises(ValueError, match="joint 'joint3' moves no inertia at q = 0"):
+        _three_links([1.0, 1.0, 0.0], inertia)
+    # A point mass on the last joint's axis is no better: it has no inertia about it.
+    on_axis = np.tile([0.0, 0.0, 0.1], (3, 1))
+    with pytest.raises(ValueError, match="joint 'joint3' moves no inertia"):
+        _three_links([1.0, 1.0, 1.0], inertia).replace(link_com=on_axis)
+    # A massless link inside the chain is fine: the links beyond give its joint inertia.
+    inertia = _SOUND.copy()
+    inertia[1] = 0.0
+    _three_links([1.0, 0.0, 1.0], inertia)
+    # Under vmap nothing is concrete: the check is left to the concrete arm.
+    arm = _three_links([1.0, 1.0, 1.0], _SOUND)
+    masses = jax.vmap(lambda m: arm.replace(link_mass=m).link_mass)(jnp.ones((2, 3)))
+    assert masses.shape == (2, 3)
+
+
+def test_an_inertia_no_body_has_is_refused_naming_its_link():
+    bad = _SOUND.copy()
+    bad[1] = np.diag([0.1, 0.1, 0.3])  # 0.3 > 0.1 + 0.1
+    with pytest.raises(ValueError, match=r"links \[2\]: the principal moments break the triangle"):
+        _three_links(np.ones(3), bad)
+    c, s = np.cos(0.3), np.sin(0.3)
+    rotated = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    bad[1] = rotated @ np.diag([0.1, 0.1, 0.2 + 1e-9]) @ rotated.T  # rounding: let through
+    _three_links(np.ones(3), bad)
+    bad[1] = -np.eye(3)
+    with pytest.raises(ValueError, match=r"links \[2\] is not symmetric positive semi-definite"):
+        _three_links(np.ones(3), bad)  # named it [np.int64(2)]

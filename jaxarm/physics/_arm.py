@@ -253,7 +253,11 @@ def make_arm(
 
     Raises:
         ValueError: naming the field that has the wrong shape, a NaN, or a
-            non-positive value where a positive one is needed.
+            non-positive value where a positive one is needed; given inertias that no
+            body has (`link_inertia` not symmetric positive semi-definite, or principal
+            moments breaking the triangle inequality); a joint that moves no mass or
+            inertia, so that the mass matrix is singular (where the values are concrete:
+            not under `jax.vmap` or `jax.jit` of them).
     """
     dtype = float_dtype(dtype, "Arm dtype")
     n = _num_joints(joint_offset)
@@ -327,7 +331,7 @@ def make_arm(
         raise ValueError(f"Arm.quadrature_points must be >= 1, got {quadrature_points}")
     added_mass_model = parse(AddedMassModel, added_mass_model, "Arm.added_mass_model")
     currents = ("current_speed", "current_heading", "current_variation", *_VARIATION_FIELDS)
-    return Arm(
+    arm = Arm(
         **{name: out.get(name) for name in dict.fromkeys((*arrays, *inertials, *currents))},
         cylinder_link=cylinder_link,
         quadrature_points=int(quadrature_points),
@@ -337,6 +341,9 @@ def make_arm(
         current_profile=_current_profile(current_profile),
         cylinder_flooded=_flooded(cylinder_flooded, k),
     )
+    if given:  # solid cylinders of positive size give every link a positive-definite inertia
+        _check_moving_inertia(arm)
+    return arm
 
 
 def dh_placements(dh) -> tuple[np.ndarray, np.ndarray]:
@@ -613,14 +620,93 @@ def _check_cylinders(start, end, cylinder_link: tuple[int, ...], n: int, inertia
         )
 
 
+# Principal moments a <= b <= c of a body satisfy c <= a + b; given values (a URDF's,
+# printed to a few digits) may break it by their rounding: this much of a + b + c passes.
+TRIANGLE_TOLERANCE = 1e-6
+
+# A joint whose pivot in the mass matrix (below) is at most this much of the matrix's
+# largest entry moves no inertia: M is singular to float64 rounding.
+SINGULAR_PIVOT = 1e-12
+
+
 def _check_inertials(mass, inertia) -> None:
-    """Given inertia tensors are symmetric and positive semi-definite."""
+    """Given inertia tensors are symmetric, positive semi-definite, and a body's: their
+    principal moments each at most the sum of the other two (`TRIANGLE_TOLERANCE`)."""
     if not _is_concrete(inertia):
         return
     tensor = np.asarray(inertia, dtype=float)
     scale = np.maximum(np.abs(tensor).max(axis=(-1, -2)), 1e-300)
     asym = np.abs(tensor - np.swapaxes(tensor, -1, -2)).max(axis=(-1, -2)) / scale
-    low = np.linalg.eigvalsh(0.5 * (tensor + np.swapaxes(tensor, -1, -2))).min(axis=-1)
-    bad = [i + 1 for i in np.flatnonzero((asym > 1e-9) | (low < -1e-9 * scale))]
+    moments = np.linalg.eigvalsh(0.5 * (tensor + np.swapaxes(tensor, -1, -2)))
+    bad = [int(i) + 1 for i in np.flatnonzero((asym > 1e-9) | (moments[:, 0] < -1e-9 * scale))]
     if bad:
         raise ValueError(f"Arm.link_inertia of links {bad} is not symmetric positive semi-definite")
+    a, b, c = np.maximum(moments, 0.0).T
+    bad = [int(i) + 1 for i in np.flatnonzero(c - (a + b) > TRIANGLE_TOLERANCE * (a + b + c))]
+    if bad:
+        raise ValueError(
+            f"Arm.link_inertia of links {bad}: the principal moments break the triangle "
+            "inequality (each at most the sum of the other two): no body has them"
+        )
+
+
+def _check_moving_inertia(arm: Arm) -> None:
+    """Every joint moves some inertia: M(q) is positive definite at q = 0 and at one
+    generic configuration. A massless link is fine where the links beyond it give its
+    joint inertia; a massless last link, or one whose mass sits on its own axis with no
+    inertia about it, makes M singular, and the simulation runs into NaN."""
+    if any(not _is_concrete(x) for x in jax.tree_util.tree_leaves(arm)):
+        return  # under vmap or jit of the parameters: nothing concrete to check
+    from ._bodies import link_inertia  # here: _bodies builds on this module
+
+    mass, com, inertia = (np.asarray(x, dtype=float) for x in link_inertia(arm))  # with water
+    offset = np.asarray(arm.joint_offset, dtype=float)
+    rotation = np.asarray(arm.joint_rotation, dtype=float)
+    n = arm.num_joints
+    for q, at in ((np.zeros(n), "q = 0"), (0.5 + 0.7 * np.arange(n), "a generic q")):
+        matrix = _rigid_mass_matrix(offset, rotation, mass, com, inertia, q)
+        joint = _first_singular_joint(matrix)
+        if joint is not None:
+            raise ValueError(
+                f"Arm: joint {arm.joint_names[joint]!r} moves no inertia at {at}: link "
+                f"{joint + 1} and those beyond it have no mass or inertia about its axis "
+                "that the joints beyond do not take up, so the mass matrix is singular; "
+                "give them mass and an inertia"
+            )
+
+
+def _rigid_mass_matrix(offset, rotation, mass, com, inertia, q) -> np.ndarray:
+    """(n, n) M(q) of the links' bodies, in NumPy: sum of m Jvᵀ Jv + Jωᵀ I Jω."""
+    n = len(q)
+    pose_r, pose_p = np.eye(3), np.zeros(3)
+    axes, origins, centres, tensors = [], [], [], []
+    for i in range(n):
+        c, s = np.cos(q[i]), np.sin(q[i])
+        pose_p = pose_p + pose_r @ offset[i]
+        pose_r = pose_r @ rotation[i] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        axes.append(pose_r[:, 2])
+        origins.append(pose_p)
+        centres.append(pose_p + pose_r @ com[i])
+        tensors.append(pose_r @ inertia[i] @ pose_r.T)
+    matrix = np.zeros((n, n))
+    for j in range(n):
+        linear = np.zeros((3, n))
+        angular = np.zeros((3, n))
+        for k in range(j + 1):
+            linear[:, k] = np.cross(axes[k], centres[j] - origins[k])
+            angular[:, k] = axes[k]
+        matrix += mass[j] * linear.T @ linear + angular.T @ tensors[j] @ angular
+    return matrix
+
+
+def _first_singular_joint(matrix: np.ndarray) -> int | None:
+    """The joint (0-based), from the tip inwards, whose pivot of M's elimination from the
+    tip is not positive (the articulated inertia about its axis, ABA's d_i), or None."""
+    m = np.array(matrix, dtype=float)
+    tolerance = SINGULAR_PIVOT * max(float(np.abs(m).max()), 1e-300)
+    for i in range(len(m) - 1, -1, -1):
+        pivot = m[i, i]
+        if not pivot > tolerance:
+            return i
+        m[:i, :i] -= np.outer(m[:i, i], m[:i, i]) / pivot
+    return None
