@@ -7,6 +7,7 @@ and fingers left out by naming the tip). Pinocchio reads the chain the loader ke
 
 import importlib.metadata
 import math
+import re
 import xml.etree.ElementTree as ET
 
 import jax
@@ -248,3 +249,251 @@ def test_a_case_sized_for_six_joints_is_refused_on_a_seven_joint_arm():
     case = ja.paper_case(4, dtype=jnp.float64)
     with pytest.raises(ValueError, match="the arm has 7 joints but .*has 6"):
         ja.simulate(panda, case, reference, config)
+
+
+# -- a URDF is read as the file describes it, or refused ------------------------------------
+# Small hand-written robots: a three-joint chain, edited one way or another per test.
+
+
+def _inertial(mass: float, xyz="0 0 0", rpy="0 0 0", moments=(0.01, 0.02, 0.025), off=0.0) -> str:
+    a, b, c = moments
+    return (
+        f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{mass}"/>'
+        f'<inertia ixx="{a}" ixy="{off}" ixz="{-off / 2}" iyy="{b}" iyz="{off / 3}" izz="{c}"/>'
+        "</inertial>"
+    )
+
+
+def _link_xml(name: str, body: str = "", mass: float | None = 1.0, **inertial) -> str:
+    """A link of `mass` (None: no <inertial>), `_inertial`'s other keywords, and `body`."""
+    inner = "" if mass is None else _inertial(mass, **inertial)
+    return f'<link name="{name}">{inner}{body}</link>'
+
+
+def _joint_xml(name, parent, child, kind="revolute", xyz="0 0 0.3", rpy="0 0 0", axis="0 1 0",
+               limit='<limit lower="-2" upper="2" effort="1" velocity="1"/>') -> str:  # fmt: skip
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>{limit}</joint>'
+    )
+
+
+def _chain3(*extra: str, links=None, joints=None) -> str:
+    """base -> j1 -> l1 -> j2 -> l2 -> j3 -> l3, plus `extra` elements; `links` and `joints`
+    replace the chain's own by name."""
+    own_links = {"base": _link_xml("base", mass=None), "l1": _link_xml("l1"),
+                 "l2": _link_xml("l2"), "l3": _link_xml("l3")}  # fmt: skip
+    own_joints = {"j1": _joint_xml("j1", "base", "l1", axis="0 0 1"),
+                  "j2": _joint_xml("j2", "l1", "l2"),
+                  "j3": _joint_xml("j3", "l2", "l3")}  # fmt: skip
+    own_links.update(links or {})
+    own_joints.update(joints or {})
+    return (
+        '<robot name="t">'
+        + "".join([*own_links.values(), *own_joints.values(), *extra])
+        + "</robot>"
+    )
+
+
+def test_the_small_chain_loads():
+    arm = ja.load_urdf(_chain3(), hydrodynamics=False, dtype=jnp.float64)
+    assert arm.joint_names == ("j1", "j2", "j3")
+
+
+def _loads_within(seconds: float, text: str, **options):
+    """load_urdf's outcome (the arm, or the exception) in a daemon thread: a loader that hangs
+    fails the test instead of hanging the suite."""
+    import threading
+
+    outcome = []
+    thread = threading.Thread(target=lambda: outcome.append(_outcome(text, options)), daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert outcome, f"load_urdf still running after {seconds} s"
+    return outcome[0]
+
+
+def _outcome(text, options):
+    try:
+        return ja.load_urdf(text, hydrodynamics=False, **options)
+    except Exception as err:  # noqa: BLE001 (handed to the test to judge)
+        return err
+
+
+_FINGER = _link_xml("finger", mass=0.1)
+_CYCLE = (_link_xml("a"), _link_xml("b"), _joint_xml("ab", "a", "b"), _joint_xml("ba", "b", "a"))
+
+
+@pytest.mark.parametrize(
+    "text, options, message",
+    [
+        # a typo in joint 2's parent: the arm was joint 1 alone
+        (_chain3(joints={"j2": _joint_xml("j2", "l1x", "l2")}), {},
+         r"joint 'j2': its parent link 'l1x' is not a link of the file"),
+        (_chain3(joints={"j3": _joint_xml("j3", "l2", "l3x")}), dict(tip="l2"),
+         r"joint 'j3': its child link 'l3x' is not a link of the file"),
+        # the second l2 won
+        (_chain3(_link_xml("l2", mass=5.0)), {}, r"duplicate link name 'l2'"),
+        # said "2 root links"
+        (_chain3(_joint_xml("j2", "l1", "l2")), {}, r"duplicate joint name 'j2'"),
+        # a closed loop l1 -> l3: the chain went base -> l1 -> l3
+        (_chain3(_joint_xml("loop", "l1", "l3")), dict(base="base", tip="l3"),
+         r"link 'l3' is the child of two joints, 'j3' and 'loop': a closed loop"),
+        # a cycle off the chain (each link one parent, no root): ignored, or a hang
+        (_chain3(*_CYCLE), {}, r"joints form a cycle: 'a' -> 'b' -> 'a'"),
+        (_chain3(*_CYCLE), dict(base="base", tip="a"), r"joints form a cycle: 'a' -> 'b' -> 'a'"),
+        (_chain3(*_CYCLE), dict(base="a"), r"joints form a cycle: 'a' -> 'b' -> 'a'"),
+        # a moving branch off the chain: it was left out, its motion and mass with it
+        (_chain3(_FINGER, _joint_xml("finger_joint", "l2", "finger", kind="prismatic")),
+         dict(tip="l3"), r"joint 'finger_joint' \(prismatic\) moves link 'finger' off the chain"),
+        # lower above upper: it became a continuous joint
+        (_chain3(joints={"j2": _joint_xml("j2", "l1", "l2",
+                                          limit='<limit lower="1" upper="-1"/>')}), {},
+         r"joint 'j2': its <limit> lower 1 is above its upper -1"),
+        # no body has these moments
+        (_chain3(links={"l2": _link_xml("l2", moments=(0.1, 0.1, 0.3))}),
+         {}, r"link 'l2': its principal moments of inertia .* break the triangle inequality"),
+        # named the link "[np.int64(2)]"
+        (_chain3(links={"l2": _link_xml("l2", moments=(0.1, 0.1, -0.1))}),
+         {}, r"URDF link 'l2': its <inertia> is not positive semi-definite"),
+        # a massless end link: M(q) singular, and simulate diverged with NaN metrics
+        (_chain3(links={"l3": _link_xml("l3", mass=0.0, moments=(0, 0, 0))}),
+         {}, r"joint 'j3' moves no inertia"),
+    ],
+)  # fmt: skip
+def test_a_urdf_that_is_not_one_tree_of_sound_bodies_is_refused_in_one_line(text, options, message):
+    outcome = _loads_within(10.0, text, **options)
+    assert isinstance(outcome, ValueError), outcome
+    assert re.search(message, str(outcome)), str(outcome)
+    assert "\n" not in str(outcome)
+
+
+def test_a_massless_link_inside_the_chain_is_fine():
+    """The links beyond it give joint 2 its inertia: the mass matrix is positive definite."""
+    massless = _link_xml("l2", mass=0.0, moments=(0, 0, 0))
+    arm = ja.load_urdf(_chain3(links={"l2": massless}), hydrodynamics=False, dtype=jnp.float64)
+    assert float(arm.link_mass[1]) == 0.0
+
+
+def test_a_directory_and_undecodable_files_are_named(tmp_path):
+    with pytest.raises(ValueError, match="is a directory"):
+        ja.load_urdf(tmp_path)
+    latin = _chain3(joints={"j1": _joint_xml("épaule", "base", "l1")}).encode("latin-1")
+    path = tmp_path / "arm.urdf"
+    path.write_bytes(latin)
+    with pytest.raises(ValueError, match=r"arm\.urdf' is not UTF-8 .*declares no other encoding"):
+        ja.load_urdf(path, hydrodynamics=False)
+    # The same bytes, declared as what they are, are read.
+    path.write_bytes(b'<?xml version="1.0" encoding="ISO-8859-1"?>\n' + latin)
+    assert ja.load_urdf(path, hydrodynamics=False).joint_names[0] == "épaule"
+    path.write_bytes(b'<?xml version="1.0" encoding="klingon"?>\n' + latin)
+    with pytest.raises(ValueError, match=r"arm\.urdf' declares an encoding Python does not know"):
+        ja.load_urdf(path, hydrodynamics=False)
+
+
+def _side_branches(extra: str = "") -> str:
+    """The chain with rigid side branches: a camera on l1, a two-level sensor housing on l2
+    (rotated origins, rotated inertials), two fingers on l3 beside the tool frame (the tip),
+    and a light fixed to the base; each side body off the axes, with products of inertia."""
+    cylinder = ('<collision><origin xyz="0.01 0.02 0.03" rpy="0.3 0 0"/><geometry>'
+                '<cylinder radius="0.02" length="0.1"/></geometry></collision>')  # fmt: skip
+    return _chain3(
+        _link_xml("light", mass=3.0),
+        _joint_xml("light_mount", "base", "light", kind="fixed", xyz="0.2 0 0", limit=""),
+        _link_xml("camera", cylinder, 0.4, xyz="0.02 0.01 0", rpy="0.2 -0.1 0.4", off=0.002),
+        _joint_xml("camera_mount", "l1", "camera", kind="fixed", xyz="0.05 0.1 0.2",
+                   rpy="0.5 0.2 -0.3", limit=""),
+        _link_xml("housing", "", 0.7, xyz="0 0.03 0.01", rpy="0 0.4 0",
+                  moments=(0.02, 0.03, 0.04), off=0.004),
+        _joint_xml("housing_mount", "l2", "housing", kind="fixed", xyz="0.1 -0.05 0.15",
+                   rpy="1.1 0 0.7", limit=""),
+        _link_xml("sensor", "", 0.2, xyz="0.01 0 0.02", rpy="0.3 0.3 0.3",
+                  moments=(0.003, 0.004, 0.005)),
+        _joint_xml("sensor_mount", "housing", "sensor", kind="fixed", xyz="0 0.08 0.02",
+                   rpy="-0.4 0.9 0.1", limit=""),
+        _link_xml("left_finger", mass=0.05), _link_xml("right_finger", mass=0.06),
+        _joint_xml("left", "l3", "left_finger", kind="fixed", xyz="0.03 0 0.1", limit=""),
+        _joint_xml("right", "l3", "right_finger", kind="fixed", xyz="-0.03 0 0.1", rpy="0 0 3.1",
+                   limit=""),
+        _link_xml("tool", mass=None),
+        _joint_xml("tool_mount", "l3", "tool", kind="fixed", xyz="0 0 0.12", rpy="0 0.5 0",
+                   limit=""),
+        extra,
+        joints={"j3": _joint_xml("j3", "l2", "l3", xyz="0.1 0 0.3", rpy="0.3 0 0", axis="1 0 0")},
+    )  # fmt: skip
+
+
+def test_rigid_side_branches_are_merged_as_pinocchio_merges_them():
+    text = _side_branches()
+    with pytest.warns(UserWarning, match=r"\['l1', 'l2', 'housing', 'sensor', 'l3'"):
+        arm = ja.load_urdf(text, tip="tool", dtype=jnp.float64)  # the camera has a cylinder
+    model = pin.buildModelFromXML(text)
+    data = model.createData()
+    assert model.nq == arm.num_joints == 3
+    q, qd, tau = (x[:20] for x in random_states(3, seed=11))
+    dry = ja.load_urdf(text, tip="tool", hydrodynamics=False, dtype=jnp.float64)  # as Pinocchio
+    terms = jax.jit(jax.vmap(lambda q, qd: ja.plant_terms(dry, q, qd)))(q, qd)
+    accel = jax.jit(jax.vmap(lambda q, qd, t: ja.forward_dynamics(dry, q, qd, t)))(q, qd, tau)
+    frames = jax.jit(jax.vmap(lambda q: ja.link_frames(arm, q)))(q)
+    tool = model.getFrameId("tool")
+    camera = model.getFrameId("camera")
+    # The camera's cylinder, in the camera's frame, rides on link 1.
+    assert arm.cylinder_link == (0,)
+    local = np.array([0.01, 0.02, 0.03]) + 0.05 * pin.rpy.rpyToMatrix(0.3, 0, 0)[:, 2]
+    for i in range(len(q)):
+        mass = pin.crba(model, data, q[i])
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
+        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
+        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
+        assert relative_error(accel[i], pin.aba(model, data, q[i], qd[i], tau[i])) < TOLERANCE, i
+        pin.framesForwardKinematics(model, data, q[i])
+        end = np.asarray(frames[i, 0]) @ np.append(np.asarray(arm.cylinder_end[0]), 1.0)
+        np.testing.assert_allclose(end[:3], data.oMf[camera].act(local), atol=1e-12)
+    pose = ja.forward_kinematics(arm, jnp.asarray(q[0]))
+    pin.framesForwardKinematics(model, data, q[0])
+    np.testing.assert_allclose(pose, data.oMf[tool].homogeneous, atol=1e-12)
+
+
+def test_a_merged_link_takes_cylinders_and_a_moving_branch_off_the_base_is_left_out():
+    body = [ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.05)]
+    with pytest.warns(UserWarning, match=r"'housing', 'left_finger', 'right_finger'\] carry no"):
+        arm = ja.load_urdf(_side_branches(), tip="tool", cylinders={"sensor": body, "l3": body},
+                           dtype=jnp.float64)  # fmt: skip
+    assert arm.cylinder_link == (0, 1, 2)  # the camera's own, the sensor's on link 2, l3's
+    # A second arm on the fixed base moves nothing of this one.
+    other = _link_xml("other", mass=2.0) + _joint_xml("other_joint", "base", "other")
+    again = ja.load_urdf(_side_branches(other), tip="tool", hydrodynamics=False,
+                         dtype=jnp.float64)  # fmt: skip
+    dry = ja.load_urdf(_side_branches(), tip="tool", hydrodynamics=False, dtype=jnp.float64)
+    for name in ("link_mass", "link_com", "link_inertia", "joint_offset", "tool_offset"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(dry, name))
+
+
+def test_a_hand_with_locked_fingers_matches_pinocchio_with_them_locked():
+    """The Panda to its TCP: the hand merged through fixed joints on the chain, each finger a
+    prismatic branch off it, refused unless locked, then carried as Pinocchio's reduced
+    model carries it (fingers locked at zero)."""
+    path = robot_file(PANDA[0])
+    fingers = ["panda_finger_joint1", "panda_finger_joint2"]
+    with pytest.raises(ValueError, match="joint 'panda_finger_joint1' .* name it in `locked`"):
+        ja.load_urdf(path, tip="panda_hand_tcp", hydrodynamics=False)
+    with pytest.raises(ValueError, match=r"no joint 'finger' \(named in locked\)"):
+        ja.load_urdf(path, tip="panda_hand_tcp", hydrodynamics=False, locked=["finger"])
+    arm = ja.load_urdf(path, tip="panda_hand_tcp", hydrodynamics=False, locked=fingers,
+                       dtype=jnp.float64)  # fmt: skip
+    full = pin.buildModelFromUrdf(path)
+    model = pin.buildReducedModel(full, [full.getJointId(f) for f in fingers], np.zeros(full.nq))
+    data = model.createData()
+    assert arm.num_joints == model.nq == 7
+    q, qd, tau = (x[:10] for x in random_states(7, seed=5))
+    terms = jax.jit(jax.vmap(lambda q, qd: ja.plant_terms(arm, q, qd)))(q, qd)
+    for i in range(len(q)):
+        mass = pin.crba(model, data, q[i])
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
+        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
+        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
+    pin.framesForwardKinematics(model, data, q[0])
+    tcp = data.oMf[model.getFrameId("panda_hand_tcp")].homogeneous
+    np.testing.assert_allclose(ja.forward_kinematics(arm, jnp.asarray(q[0])), tcp, atol=1e-12)

@@ -1,19 +1,19 @@
 """URDF in and out: `to_urdf` writes the links, inertias and cylinders the simulator
-uses; `load_urdf` reads a serial chain of revolute joints into an `Arm`."""
+uses; `load_urdf` reads a serial chain of revolute joints into an `Arm` (the file's
+elements read and checked by `_urdf_read`)."""
 
 from __future__ import annotations
 
 import math
 import os
 import warnings
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
-from typing import NamedTuple
 
 import numpy as np
 
 from ._arm import DEFAULT_ADDED_MASS_COEFFICIENT, DEFAULT_DRAG_COEFFICIENT, Arm, make_arm
 from ._bodies import cylinder_geometry, link_inertia
+from ._urdf_read import Cylinder, Mass, Robot, collision_cylinders, read_inertial, read_robot
 
 PEDESTAL_DIAMETER = 0.4  # m, visual only: the pedestal is fixed to the base
 
@@ -158,169 +158,40 @@ def to_urdf(arm: Arm, name: str = "jaxarm") -> str:
     return "\n".join(lines) + "\n"
 
 
-class Cylinder(NamedTuple):
-    """A hydrodynamic body of a link: a cylinder, in the URDF link's own frame.
-
-    Attributes:
-        start, end: (3,) the axis end points, m.
-        diameter: m.
-        drag_coefficient: its C_D, or None: the arm's (`load_urdf`'s keyword, default
-            `make_arm`'s).
-        added_mass_coefficient: its C_M, or None: likewise.
-        flooded: True when water fills it and moves with the link (`Arm.cylinder_flooded`).
-    """
-
-    start: Sequence[float]
-    end: Sequence[float]
-    diameter: float
-    drag_coefficient: float | None = None
-    added_mass_coefficient: float | None = None
-    flooded: bool = False
-
-
-class _Joint(NamedTuple):
-    name: str
-    kind: str
-    parent: str
-    child: str
-    origin: np.ndarray  # (4, 4) child frame (at zero angle) in the parent link's frame
-    axis: np.ndarray  # (3,) unit, in the joint frame
-    limits: tuple[float, float]
-
-
-def _rotation_rpy(rpy) -> np.ndarray:
-    """URDF's fixed-axis XYZ roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def _numbers(element, attribute: str, count: int, default, where: str) -> np.ndarray:
-    text = None if element is None else element.get(attribute)
-    if text is None:
-        return np.asarray(default, dtype=float)
-    try:
-        values = np.array([float(x) for x in text.split()])
-    except ValueError:
-        values = np.array([])
-    if values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise ValueError(f"URDF {where}: {attribute}={text!r} is not {count} finite numbers")
-    return values
-
-
-def _pose(element, where: str) -> np.ndarray:
-    """(4, 4) of an `<origin xyz rpy>` element (identity where absent)."""
-    pose = np.eye(4)
-    pose[:3, :3] = _rotation_rpy(_numbers(element, "rpy", 3, (0, 0, 0), where))
-    pose[:3, 3] = _numbers(element, "xyz", 3, (0, 0, 0), where)
-    return pose
-
-
-def _read_joint(element) -> _Joint:
-    name = element.get("name", "?")
-    where = f"joint {name!r}"
-    parent, child = element.find("parent"), element.find("child")
-    if parent is None or child is None or not parent.get("link") or not child.get("link"):
-        raise ValueError(f"URDF {where} lacks a parent or child link")
-    axis = _numbers(element.find("axis"), "xyz", 3, (1, 0, 0), where)  # URDF's default
-    kind = element.get("type", "")
-    if kind in ("revolute", "continuous") and np.linalg.norm(axis) == 0:
-        raise ValueError(f"URDF {where} has a zero axis")
-    limit = element.find("limit")
-    if kind == "revolute":
-        lower = _numbers(limit, "lower", 1, (0.0,), where)[0]
-        upper = _numbers(limit, "upper", 1, (0.0,), where)[0]
-        if limit is None or lower >= upper:
-            lower, upper = -math.inf, math.inf  # no usable limits: treat as continuous
-    else:
-        lower, upper = -math.inf, math.inf
-    return _Joint(
-        name,
-        kind,
-        parent.get("link"),
-        child.get("link"),
-        _pose(element.find("origin"), where),
-        axis / max(np.linalg.norm(axis), 1e-300),
-        (float(lower), float(upper)),
-    )
-
-
-class _Mass(NamedTuple):
-    mass: float
-    com: np.ndarray  # (3,)
-    inertia: np.ndarray  # (3, 3) about the com
-
-
-def _read_inertial(link, where: str) -> _Mass | None:
-    inertial = link.find("inertial")
-    if inertial is None:
-        return None
-    mass = _numbers(inertial.find("mass"), "value", 1, (math.nan,), where)[0]
-    if not (mass >= 0):
-        raise ValueError(f"URDF {where}: <inertial> has no non-negative <mass value>")
-    pose = _pose(inertial.find("origin"), where)
-    tensor_element = inertial.find("inertia")
-    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    xx, xy, xz, yy, yz, zz = (_numbers(tensor_element, n, 1, (0.0,), where)[0] for n in names)
-    local = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    rot = pose[:3, :3]
-    return _Mass(float(mass), pose[:3, 3], rot @ local @ rot.T)
-
-
-def _moved(body: _Mass, pose: np.ndarray) -> _Mass:
+def _moved(body: Mass, pose: np.ndarray) -> Mass:
     """`body` (in some frame F) in the frame where F sits at `pose`."""
     rot = pose[:3, :3]
-    return _Mass(body.mass, rot @ body.com + pose[:3, 3], rot @ body.inertia @ rot.T)
+    return Mass(body.mass, rot @ body.com + pose[:3, 3], rot @ body.inertia @ rot.T)
 
 
-def _combined(bodies: list[_Mass]) -> _Mass:
+def _combined(bodies: list[Mass]) -> Mass:
     """One body of several rigidly joined (same frame): parallel-axis theorem."""
     mass = sum(b.mass for b in bodies)
     if mass <= 0:
-        return _Mass(0.0, np.zeros(3), sum((b.inertia for b in bodies), np.zeros((3, 3))))
+        return Mass(0.0, np.zeros(3), sum((b.inertia for b in bodies), np.zeros((3, 3))))
     com = sum(b.mass * b.com for b in bodies) / mass
     inertia = np.zeros((3, 3))
     for b in bodies:
         d = b.com - com
         inertia += b.inertia + b.mass * (d @ d * np.eye(3) - np.outer(d, d))
-    return _Mass(mass, com, inertia)
+    return Mass(mass, com, inertia)
 
 
-def _collision_cylinders(link) -> list[Cylinder]:
-    """The `<collision><cylinder>` bodies of a link, in its frame."""
-    found = []
-    for collision in link.findall("collision"):
-        shape = collision.find("geometry/cylinder")
-        if shape is None:
-            continue
-        where = f"link {link.get('name')!r} collision"
-        radius = _numbers(shape, "radius", 1, (math.nan,), where)[0]
-        length = _numbers(shape, "length", 1, (math.nan,), where)[0]
-        if not (radius > 0 and length > 0):
-            raise ValueError(f"URDF {where}: a cylinder needs a positive radius and length")
-        pose = _pose(collision.find("origin"), where)
-        half = 0.5 * length * pose[:3, 2]
-        found.append(Cylinder(pose[:3, 3] - half, pose[:3, 3] + half, 2 * radius))
-    return found
-
-
-def _chain(joints: dict[str, _Joint], links: set[str], base: str | None, tip: str | None):
-    """The joints from the base link to the tip link, in order."""
-    by_child = {j.child: j for j in joints.values()}
+def _chain(robot: Robot, base: str | None, tip: str | None):
+    """The joints from the base link to the tip link, in order (`read_robot` made the
+    joints a forest: each link has one parent joint at most, and no cycle)."""
+    by_child = {j.child: j for j in robot.joints.values()}
     children: dict[str, list[str]] = {}
-    for j in joints.values():
+    for j in robot.joints.values():
         children.setdefault(j.parent, []).append(j.child)
-    roots = sorted(link for link in links if link not in by_child)
+    roots = sorted(link for link in robot.links if link not in by_child)
     if base is None:
         if len(roots) != 1:
             raise ValueError(f"URDF has {len(roots)} root links {roots}: name the base link")
         base = roots[0]
+    for name, role in ((base, "base"), (tip, "tip")):
+        if name is not None and name not in robot.links:
+            raise ValueError(f"URDF has no link {name!r} (the {role} named)")
     if tip is None:
         tip, link = base, base
         while children.get(link):
@@ -330,9 +201,6 @@ def _chain(joints: dict[str, _Joint], links: set[str], base: str | None, tip: st
                     "name the tip link"
                 )
             link = tip = children[link][0]
-    for name, role in ((base, "base"), (tip, "tip")):
-        if name not in links:
-            raise ValueError(f"URDF has no link {name!r} (the {role} named)")
     path, link = [], tip
     while link != base:
         if link not in by_child:
@@ -358,6 +226,7 @@ def load_urdf(
     base: str | None = None,
     cylinders: Mapping[str, Sequence[Cylinder]] | None = None,
     hydrodynamics: bool = True,
+    locked: Sequence[str] = (),
     dtype=None,
     **water,
 ) -> Arm:
@@ -365,25 +234,35 @@ def load_urdf(
 
     Each revolute or continuous joint on the path becomes a joint of the arm; a fixed
     joint merges its child link into the moving link before it (into the base, before
-    the first joint: it does not move). Links off the path (a hand beyond the tip, a
-    finger) are left out. The end effector is the tip link's origin and axes
-    (`Arm.tool_offset`, `Arm.tool_rotation`). Masses and inertias come from
-    `<inertial>`; the joint limits are kept. Each arm frame is the URDF joint frame
-    turned so that the joint axis is its z axis (`Arm`'s convention), so link-frame
-    coordinates differ from the URDF's by that fixed rotation; `to_urdf` writes the
-    arm back in its own frames.
+    the first joint: it does not move). So do links hanging off the path by fixed joints
+    (a camera, a sensor housing, rigid fingers beside the tip), their origins composed, as
+    Pinocchio merges them. A side branch whose joint moves (a prismatic finger off the
+    path) is refused, naming the joint, unless `locked` names it: jaxarm simulates the one
+    chain. Branches off the fixed base, and the links beyond the tip (a hand with moving
+    fingers, when the tip is the wrist), are left out: they move nothing of the arm, or the
+    tip was named to end it.
+
+    The end effector is the tip link's origin and axes (`Arm.tool_offset`,
+    `Arm.tool_rotation`). Masses and inertias come from `<inertial>`; the joint limits are
+    kept. Each arm frame is the URDF joint frame turned so that the joint axis is its z
+    axis (`Arm`'s convention), so link-frame coordinates differ from the URDF's by that
+    fixed rotation; `to_urdf` writes the arm back in its own frames.
 
     The water sees solid cylinders: by default each link's `<collision><cylinder>`
     elements, or those given in `cylinders` (in the URDF link's frame; an empty list:
-    no body). A link with no cylinder feels no water; the loader warns naming them.
+    no body); a merged link's ride with the link it is merged into. A link with mass and
+    no cylinder feels no water; the loader warns naming them.
 
     Args:
-        source: a URDF file's path, or the URDF text itself.
+        source: a URDF file's path, or the URDF text itself. A file is read as bytes: its
+            `<?xml encoding=...?>` declaration is honoured, UTF-8 where it has none.
         tip: the last link of the chain; needed where the URDF branches.
         base: the fixed base link; default the URDF's one root link.
         cylinders: per URDF link name, its hydrodynamic bodies (overriding the
             collision cylinders).
         hydrodynamics: False for a dry arm: no bodies read, no warning.
+        locked: joints held at their zero position, read as fixed joints (Pinocchio's
+            locked joints): a gripper's fingers off the chain, carried rigidly.
         dtype: float dtype of the arrays.
         **water: `make_arm`'s scalars (fluid_density, drag_coefficient, ...).
 
@@ -391,71 +270,88 @@ def load_urdf(
         The arm.
 
     Raises:
-        ValueError: one line naming the problem: a joint that is neither revolute,
-            continuous nor fixed on the chain, a tree without a named tip, a moving
-            link without `<inertial>`, an unknown link.
+        ValueError: one line naming the problem, before anything is compiled: a file that
+            is not one tree (a duplicate link or joint name, a joint whose parent or child
+            is no link of the file, a link with two parent joints, a cycle); a joint on
+            the chain that is neither revolute, continuous nor fixed, or a moving joint
+            off it; a tree without a named tip; a moving link without `<inertial>`; an
+            inertia no body has (not positive semi-definite, or breaking the triangle
+            inequality); limits with lower above upper; an unknown link; a joint that
+            moves no mass or inertia (`make_arm`: the mass matrix would be singular).
     """
-    text = _urdf_text(source)
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as err:
-        raise ValueError(f"URDF is not valid XML: {err}") from None
-    if root.tag != "robot":
-        raise ValueError(f"URDF root element is <{root.tag}>, not <robot>")
-    link_elements = {link.get("name"): link for link in root.findall("link")}
-    joints = {}
-    for element in root.findall("joint"):
-        joint = _read_joint(element)
-        joints[joint.name] = joint
-    base, tip, path = _chain(joints, set(link_elements), base, tip)
-    overrides = dict(cylinders or {})
+    robot = read_robot(source)
+    locked = [locked] if isinstance(locked, str) else list(locked)
+    unknown = sorted(set(locked) - set(robot.joints))
+    if unknown:
+        raise ValueError(f"URDF has no joint {unknown[0]!r} (named in locked)")
+    for name in locked:  # at zero its child sits at the joint's origin: a fixed joint
+        robot.joints[name] = robot.joints[name]._replace(kind="fixed")
+    base, tip, path = _chain(robot, base, tip)
+    for joint in path:  # what the chain is made of, before anything off it
+        if joint.kind not in ("revolute", "continuous", "fixed"):
+            raise ValueError(
+                f"URDF joint {joint.name!r} on the chain is {joint.kind or 'untyped'}: "
+                "jaxarm simulates revolute (and continuous) joints only"
+            )
+    child_joints: dict[str, list] = {}
+    for j in robot.joints.values():
+        child_joints.setdefault(j.parent, []).append(j)
     on_path = {base} | {j.child for j in path}
-    stray = sorted(set(overrides) - on_path)
-    if stray:
-        raise ValueError(f"cylinders given for links {stray}, not on the chain {base!r} -> {tip!r}")
+    overrides = dict(cylinders or {})
 
     # Walk the chain. `frame` is the current URDF link's pose in the current arm frame
     # (the base's, then joint i's); fixed joints extend it, moving joints start anew.
     offsets, rotations, names, limits = [], [], [], []
-    bodies: list[list[_Mass]] = []
+    bodies: list[list[Mass]] = []
     cylinder_rows: list[tuple[int, np.ndarray, np.ndarray, Cylinder]] = []
     no_water: list[str] = []
-    frame = np.eye(4)
+    in_arm: list[str] = []  # the links attached: on the path, or merged into it
 
-    def attach(link_name: str, moving: bool) -> None:
-        link = link_elements[link_name]
+    def attach(link_name: str, pose: np.ndarray, moving: bool) -> None:
+        """The link at `pose` (in the current arm frame), then its rigid side branches."""
+        in_arm.append(link_name)
+        link = robot.links[link_name]
         where = f"link {link_name!r}"
-        body = _read_inertial(link, where)
+        body = read_inertial(link, where)
         if moving and body is None:
             raise ValueError(
                 f"URDF {where} (moved by joint {names[-1]!r}) has no <inertial>: "
                 "its mass and inertia are needed"
             )
-        if not bodies:  # fixed to the base: it does not move
-            return
-        if body is not None:
-            bodies[-1].append(_moved(body, frame))
-        if not hydrodynamics:
-            return
-        found = overrides[link_name] if link_name in overrides else _collision_cylinders(link)
-        if not found and link_name not in overrides and body is not None and body.mass > 0:
-            no_water.append(link_name)
-        for c in found:
-            start = frame[:3, :3] @ np.asarray(c.start, float) + frame[:3, 3]
-            end = frame[:3, :3] @ np.asarray(c.end, float) + frame[:3, 3]
-            cylinder_rows.append((len(bodies) - 1, start, end, Cylinder(*c)))
+        if bodies:  # else fixed to the base: it does not move
+            if body is not None:
+                bodies[-1].append(_moved(body, pose))
+            if hydrodynamics:
+                found = (
+                    overrides[link_name] if link_name in overrides else collision_cylinders(link)
+                )
+                if not found and link_name not in overrides and body is not None and body.mass > 0:
+                    no_water.append(link_name)
+                for c in found:
+                    start = pose[:3, :3] @ np.asarray(c.start, float) + pose[:3, 3]
+                    end = pose[:3, :3] @ np.asarray(c.end, float) + pose[:3, 3]
+                    cylinder_rows.append((len(bodies) - 1, start, end, Cylinder(*c)))
+        if link_name == tip:
+            return  # the tip ends the arm: what it carries is left out
+        for joint in child_joints.get(link_name, []):
+            if joint.child in on_path:
+                continue  # the chain's next joint: the walk below takes it
+            if joint.kind == "fixed":
+                attach(joint.child, pose @ joint.origin, moving=False)
+            elif bodies:  # fixed to the base, a moving branch moves nothing of the arm
+                raise ValueError(
+                    f"URDF joint {joint.name!r} ({joint.kind or 'untyped'}) moves link "
+                    f"{joint.child!r} off the chain {base!r} -> {tip!r}: jaxarm simulates the "
+                    "chain alone; name it in `locked` to carry its links held at zero"
+                )
 
-    attach(base, moving=False)
+    frame = np.eye(4)
+    attach(base, frame, moving=False)
     for joint in path:
         if joint.kind == "fixed":
             frame = frame @ joint.origin
-            attach(joint.child, moving=False)
+            attach(joint.child, frame, moving=False)
             continue
-        if joint.kind not in ("revolute", "continuous"):
-            raise ValueError(
-                f"URDF joint {joint.name!r} on the chain is {joint.kind or 'untyped'}: "
-                "jaxarm simulates revolute (and continuous) joints only"
-            )
         align = np.eye(4)
         align[:3, :3] = _z_onto(joint.axis)
         placement = frame @ joint.origin @ align
@@ -465,9 +361,15 @@ def load_urdf(
         limits.append(joint.limits)
         bodies.append([])
         frame = np.linalg.inv(align)  # the URDF child link's frame in the new arm frame
-        attach(joint.child, moving=True)
+        attach(joint.child, frame, moving=True)
     if not names:
         raise ValueError(f"URDF chain {base!r} -> {tip!r} has no revolute joint")
+    stray = sorted(set(overrides) - set(in_arm))
+    if stray:
+        raise ValueError(
+            f"cylinders given for links {stray}, not on the chain {base!r} -> {tip!r} "
+            "(nor fixed to it)"
+        )
     if no_water:
         warnings.warn(
             f"links {no_water} carry no cylinder: they feel no water (give them "
@@ -503,13 +405,3 @@ def load_urdf(
         dtype=dtype,
         **water,
     )
-
-
-def _urdf_text(source) -> str:
-    if isinstance(source, str) and source.lstrip().startswith("<"):
-        return source
-    path = os.fspath(source)
-    if not os.path.isfile(path):
-        raise ValueError(f"URDF file {path!r} does not exist")
-    with open(path, encoding="utf-8") as f:
-        return f.read()
