@@ -1,14 +1,15 @@
 """A command's first run against its second: what JAX's persistent compile cache saves.
 
-    python benchmarks/cache.py [--commands smoke-sweep,reproduce-20] [--json PATH]
+    python benchmarks/cache.py [--commands smoke-sweep,reproduce-20,case4-256] [--json PATH]
 
 Each command runs twice, each time in a new process writing into a new output folder, with
 the compile cache in a new, empty folder (`JAXARM_COMPILE_CACHE`): the first run compiles
 every program and writes it there, the second loads it. Per run: the wall time of the whole
 command (imports, checks, compiles, integration, writing), the seconds its programs took to
-compile or load (the command's own "compiled in" / "loaded from the compile cache" lines
-summed), and how many programs each. `main` is `jaxarm reproduce` as the README runs it
-(1000 s, several minutes a run on 2 cores).
+compile or load (the command's last line, `programs: N compiled in X s, M loaded from the
+compile cache in Y s`, which sums every program), and how many programs each. `case4-256`
+is a 256-variant sweep of case 4 over 10 s (benchmarks/case4-256.toml). `main` is `jaxarm
+reproduce` as the README runs it (1000 s, several minutes a run on 2 cores).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COMMANDS = {
     "smoke-sweep": ["sweep", "sweeps/smoke.toml"],
     "reproduce-20": ["reproduce", "--horizon", "20"],
+    "case4-256": ["sweep", "benchmarks/case4-256.toml"],
     "main": ["reproduce"],
 }
 # The CLI's last line on stderr sums every program it compiled or loaded.
@@ -52,7 +54,7 @@ def run_once(argv: list[str], out: str, cache: str) -> dict:
                 load_s=float(load_s), loaded=int(loaded))  # fmt: skip
 
 
-def measure(commands=("smoke-sweep", "reproduce-20")) -> dict:
+def measure(commands=("smoke-sweep", "reproduce-20", "case4-256")) -> dict:
     rows = []
     for name in commands:
         argv = COMMANDS[name]
@@ -105,7 +107,7 @@ def measure(commands=("smoke-sweep", "reproduce-20")) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--commands", default="smoke-sweep,reproduce-20",
+    parser.add_argument("--commands", default="smoke-sweep,reproduce-20,case4-256",
                         help=f"comma-separated, of {', '.join(COMMANDS)}")  # fmt: skip
     add_json_argument(parser)
     args = parser.parse_args()

@@ -95,7 +95,7 @@ PRESETS = {
                   "--pinocchio", "1"],
         "processes": ["--variants", "32", "--chunk", "64", "--horizon", "20"],
         "compile": [],
-        "cache": ["--commands", "smoke-sweep,reproduce-20"],
+        "cache": ["--commands", "smoke-sweep,reproduce-20,case4-256"],
         "profile_step": ["--batches", "1,1024", "--horizon", "2"],
     },
     "quick": {
