@@ -76,6 +76,10 @@ def _reproduce(args) -> int:
     print(
         f"\n{len(result['paths'])} files in {args.out}/ ({result['seconds']:.0f} s of simulation)"
     )
+    if result["earlier"]:
+        print(f"jaxarm reproduce: note: {len(result['earlier'])} file(s) of an earlier run, "
+              f"which this one does not write, left in {args.out}/: "
+              f"{', '.join(result['earlier'])}", file=sys.stderr)  # fmt: skip
     if result["limited"]:
         runs = ", ".join(str(c) for c in result["limited"])
         print(f"jaxarm reproduce: warning: case(s) {runs} at the integration limit (see "

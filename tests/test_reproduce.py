@@ -60,11 +60,15 @@ def test_reproduce_reports_both_readings_the_seed_spread_and_divergence(tmp_path
                  "--seeds", "2", "--no-figures", "--out", str(out)])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 3 and "diverged" in err and "Traceback" not in err
-    assert not (out / "case3_force.png").exists()  # no stale results beside the new ones
+    # a file of an earlier run that this one does not write is left, and named
+    assert (out / "case3_force.png").read_bytes() == b"an earlier run's figure"
+    assert "1 file(s) of an earlier run, which this one does not write" in err
+    assert "case3_force.png" in err
     assert (out / "notes.txt").read_text() == "mine"  # and nothing else touched
     for name in mine:
         assert (out / name).read_bytes() == b"a user's picture", name
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".tmp")]  # atomic writes
+    hidden = [p.name for p in out.iterdir() if p.name.startswith(".") and p.name != ".lock"]
+    assert not hidden  # written in a hidden folder, moved into place, the folder removed
     lines = (out / "table3.csv").read_text().splitlines()
     header = lines[0].split(",")
     rows = {
@@ -108,3 +112,42 @@ def test_a_divergence_on_another_seed_is_flagged_and_left_out_of_the_claims():
     assert "holds (2 of 2 seeds; 1 seed(s) not evaluated: a case diverged there" in order
     within = next(n for n in notes if n.startswith("case 5 within 10 %"))
     assert "(2 of 2 seeds; 1 seed(s) not evaluated" in within
+
+
+def test_an_interrupted_rerun_leaves_the_earlier_results_as_they_were(tmp_path, monkeypatch):
+    out = tmp_path / "rep"
+    out.mkdir()
+    from jaxarm.paper._reproduce import TABLES
+
+    earlier = {name: f"earlier {name}".encode() for name in TABLES}
+    for name, data in earlier.items():
+        (out / name).write_bytes(data)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("jaxarm.paper._reproduce.run_cases", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        ja.paper.reproduce([4], str(out), ja.SimConfig(horizon=1.0), seeds=1)
+    left = {p.name: p.read_bytes() for p in out.iterdir() if p.name != ".lock"}
+    assert left == earlier  # and nothing else
+
+
+def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path, capsys):
+    """K_r = 45 at RK4 0.025 s: case 4 diverges within 2 s, and tracks at 0.00625 s. As in a
+    sweep, the run is at the integration limit (the integrator's failure), not diverged."""
+    gains = tmp_path / "gains.json"
+    gains.write_text('{"controller": 4, "gains": {"k_r": 45.0}}')
+    out = tmp_path / "rep"
+    code = main(["reproduce", "--cases", "4", "--horizon", "2", "--integrator", "rk4",
+                 "--step", "0.025", "--seeds", "1", "--no-figures", "--gains", str(gains),
+                 "--out", str(out)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 0 and "case(s) 4 at the integration limit" in err, err
+    table = (out / "table3.md").read_text()
+    assert "re-run at 0.00625 s" in table and "1 of 1 seeds at the integration limit" in table
+    row = (out / "table3.csv").read_text().splitlines()[1].split(",")
+    assert row[0] == "4" and row[6] == "0"  # not diverged
+    records = np.load(out / "records.npz")  # the finer run's records: it tracks
+    error = np.linalg.norm(records["case4_position"] - records["case4_desired"], axis=1)
+    assert np.isfinite(error).all() and error.max() < 1.0

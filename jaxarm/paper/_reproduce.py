@@ -9,6 +9,8 @@ decided on every seed. Case 2 also runs under the literal reading of Eq. (36).
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 import time
 import types
 from typing import NamedTuple
@@ -33,7 +35,7 @@ from ..io._report import integration_text, markdown_table
 from ..io._store import atomic_write, write_csv, write_text
 from ..physics._arm import paper_arm
 from ..sim._closed_loop import SimConfig, simulate_batch
-from ..sim._metrics import Records
+from ..sim._metrics import Records, confirmed, needs_confirmation
 from ..sim._path import make_reference
 from ..sim._progress import Progress
 from ..variants._validate import positive_int
@@ -51,8 +53,8 @@ REPRODUCE_INTEGRATION = types.MappingProxyType(
 )  # read-only: SimConfig keywords, `SimConfig(**REPRODUCE_INTEGRATION)`
 RUN_NAMES = {**CASE_NAMES, LITERAL: "global PID-SMC + AWNN, Eq. (36) as printed"}
 DEFAULT_SEEDS = 5
-# What `reproduce` writes, by exact name: cleared before a run, so a folder never mixes two
-# runs, and nothing else in it is touched.
+# What `reproduce` writes, by exact name (a run replaces those it writes, and touches nothing
+# else in the folder).
 TABLES = ("table3.csv", "table3.md", "findings.md", "records.npz")
 FIGURE_KINDS = ("trajectory", "errors", "force")
 OVERLAYS = ("cases234_errors.png", "cases234_errors_zoom.png")
@@ -147,6 +149,9 @@ def run_cases(
         if progress:
             progress.close()
     out = jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *outs)
+    runs = [(label, s) for label in labels for s in seed_list]  # the batch's order
+    if config.confirming() is not None:
+        out = _confirm(arm, runs, out, config.confirming(), tuned, dtype, show_progress)
     n = len(seed_list)
     pick = lambda tree, rows: jax.tree.map(lambda x: np.asarray(x[rows]), tree)
     return CaseRuns(
@@ -158,6 +163,33 @@ def run_cases(
         seeds=seed_list,
         tuned={lab: bool(gains_for(2 if lab == LITERAL else lab, tuned)) for lab in labels},
     )
+
+
+def _confirm(arm, runs, out, finer: SimConfig, tuned, dtype, show_progress: bool):
+    """`out` with every run a fixed step flagged, diverged or beyond its stability, re-run
+    under `finer` (`SimConfig.confirming`), as sweeps and worst-case searches confirm
+    theirs: diverged again, it is the system's divergence; if not, it was the
+    integrator's (`integration_limit`), with the finer run's figures and records."""
+    flagged = np.flatnonzero(needs_confirmation(out.metrics))
+    if len(flagged) == 0:
+        return out
+    batch = stack([_case(runs[i][0], tuned, runs[i][1], dtype) for i in flagged])
+    progress = None
+    if show_progress:
+        label = f"confirming {len(flagged)} run(s) at {finer.step:g} s"
+        progress = Progress(finer.horizon, label, "s")
+    try:
+        again = simulate_batch(arm, batch, make_reference(arm, finer), finer,
+                               progress=progress.update if progress else None)  # fmt: skip
+    finally:
+        if progress:
+            progress.close()
+    records = jax.tree.map(np.array, out.records)
+    for field, finer_values in zip(records, again.records, strict=True):
+        field[flagged] = np.asarray(finer_values)
+    metrics = confirmed(jax.tree.map(np.asarray, out.metrics), flagged,
+                        jax.tree.map(np.asarray, again.metrics))  # fmt: skip
+    return out._replace(records=records, metrics=metrics)
 
 
 def divergence_time(records: Records, bound: float) -> float | None:
@@ -187,6 +219,15 @@ def table_rows(runs: CaseRuns, config: SimConfig) -> list[dict]:
             row[f"{column}_max"] = float(values.max()) if len(values) else float("nan")
         rows.append(row)
     return rows
+
+
+def _confirmation_words(config: SimConfig) -> str:
+    finer = config.confirming()
+    if finer is None:
+        return ""
+    return (f"; a run that diverged or ran beyond the step's stability re-run at {finer.step:g} "
+            "s: diverged only if it diverges there too, else at the integration limit, with "
+            "the finer run's figures")  # fmt: skip
 
 
 def _label(case) -> str:
@@ -225,7 +266,8 @@ def write_tables(rows: list[dict], out_dir: str, config: SimConfig, gains_path=N
     lines = [
         f"Table 3, jaxarm ({config.horizon:g} s simulated of a path over "
         f"{config.path_duration or config.horizon:g} s, {integration_text(config)}, sampled every "
-        f"{config.record_interval} s) beside the paper; ratio = ours / paper.",
+        f"{config.record_interval} s{_confirmation_words(config)}) beside the paper; "
+        "ratio = ours / paper.",
         "",
         f"Ours: the documented â(0) seed ({WAVELET_SEED}), in brackets the range over "
         f"{seeds} seed(s) that did not diverge.",
@@ -322,13 +364,11 @@ def output_names() -> tuple[str, ...]:
     return TABLES + figures + OVERLAYS
 
 
-def clear_outputs(out_dir: str) -> None:
-    """Removes what an earlier `reproduce` wrote into `out_dir`: its exact file names, and
-    nothing else (a user's `case_study.png` stays)."""
-    for name in output_names():
-        path = os.path.join(out_dir, name)
-        if os.path.isfile(path):
-            os.remove(path)
+def earlier_outputs(out_dir: str, written) -> list[str]:
+    """The files of an earlier `reproduce` in `out_dir` (its exact names) that this run,
+    writing `written` (names), leaves as they are: nothing is removed that is not replaced."""
+    mine = set(written)
+    return [n for n in output_names() if n not in mine and os.path.isfile(os.path.join(out_dir, n))]
 
 
 def reproduce(
@@ -344,14 +384,19 @@ def reproduce(
 ) -> dict:
     """Runs the cases, writes table3.csv, table3.md, findings.md, records.npz and the figures.
 
-    The folder is checked before the run (`check_output_folder`), and what an earlier
-    run wrote there is removed, so that what is there afterwards belongs to this run.
+    The folder is checked before the run (`check_output_folder`). The results are written
+    into a hidden folder inside it and moved into place only once every one is written: an
+    interrupted run leaves an earlier run's results as they were, and a file this run does
+    not write (another case's figure) is never removed (`earlier`, in the result).
 
     Returns:
         dict with rows, findings, the written paths, the seconds of simulation, and
-        `diverged`: the labels of the runs that diverged on any seed;
+        `diverged`: the labels of the runs that diverged on any seed (confirmed at a finer
+        step under a fixed step, as sweeps confirm theirs);
         `limited`: the labels of the runs at the integration limit on a seed that did
-        not diverge (the step budget ran out, or a fixed step ran beyond its stability).
+        not diverge (the step budget ran out, or a fixed step ran beyond its stability
+        or diverged where the finer step did not);
+        `earlier`: the names of an earlier run's files this run left in the folder.
     """
     from ..io._store import check_output_folder, folder_lock
 
@@ -366,23 +411,38 @@ def reproduce(
 
 
 def _reproduce_into(cases, out_dir, config, tuned, gains_path, seeds, literal, figures):
-    from ..io._plots import case_figures
-
-    clear_outputs(out_dir)
     start = time.perf_counter()
     runs = run_cases(cases, config, tuned=tuned, seeds=seeds, literal=literal)
     elapsed = time.perf_counter() - start
     rows = table_rows(runs, config)
-    csv_path, md_path = write_tables(rows, out_dir, config, gains_path)
     notes = findings(rows, runs)
-    write_text(os.path.join(out_dir, "findings.md"), "\n".join(f"- {n}" for n in notes) + "\n")
-    npz = os.path.join(out_dir, "records.npz")
+    staging = tempfile.mkdtemp(prefix=".reproduce-", dir=out_dir)
+    try:
+        written = _write_results(staging, runs, rows, notes, config, gains_path, figures)
+        names = [os.path.basename(p) for p in written]
+        for name in names:  # same file system: each move is a rename
+            os.replace(os.path.join(staging, name), os.path.join(out_dir, name))
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)  # this run's own folder
+    diverged = [r["case"] for r in rows if r["seeds_diverged"]]  # on any seed
+    limited = [r["case"] for r in rows if r["seeds_limited"]]
+    return dict(rows=rows, findings=notes, paths=[os.path.join(out_dir, n) for n in names],
+                seconds=elapsed, diverged=diverged, limited=limited,
+                earlier=earlier_outputs(out_dir, names))  # fmt: skip
+
+
+def _write_results(folder, runs, rows, notes, config, gains_path, figures) -> list[str]:
+    """Every result file of a run into `folder`: the paths."""
+    from ..io._plots import case_figures
+
+    csv_path, md_path = write_tables(rows, folder, config, gains_path)
+    findings_path = write_text(
+        os.path.join(folder, "findings.md"), "\n".join(f"- {n}" for n in notes) + "\n"
+    )
+    npz = os.path.join(folder, "records.npz")
     arrays = {
         f"case{c}_{k}": v for c, rec in runs.records.items() for k, v in rec._asdict().items()
     }
     atomic_write(npz, lambda f: np.savez_compressed(f, **arrays))
-    paths = case_figures(runs.records, RUN_NAMES, out_dir) if figures else []
-    diverged = [r["case"] for r in rows if r["seeds_diverged"]]  # on any seed
-    limited = [r["case"] for r in rows if r["seeds_limited"]]
-    return dict(rows=rows, findings=notes, paths=[csv_path, md_path, npz, *paths],
-                seconds=elapsed, diverged=diverged, limited=limited)  # fmt: skip
+    paths = case_figures(runs.records, RUN_NAMES, folder) if figures else []
+    return [csv_path, md_path, findings_path, npz, *paths]
