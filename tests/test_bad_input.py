@@ -303,3 +303,88 @@ def test_a_reference_for_another_record_interval_is_refused_by_the_jitted_run(ar
     reference = ja.make_reference(arm, made)
     with pytest.raises(ValueError, match="record_interval"):
         ja.simulate_jit(arm, ja.paper_case(4), reference, other)
+
+
+# -- issue 35: a [path] the arm cannot follow is refused as its config is read -------------
+
+SWEEP_ON_A_PATH = """[sweep]
+controllers = [4]
+variants = 1
+chunk = 1
+[sim]
+horizon = 0.1
+path_duration = 1000.0
+[params]
+torque_scale = { dist = "uniform", low = 0.5, high = 1.5 }
+[path]
+"""
+LINE = "segments = [{ line = { start = [10.72, 0.0, 1.0], end = [10.72, -4.0, 1.0] } }]\n"
+BAD_PATHS = [
+    # the paper's arm reaches to about 12.4 m: the line leaves it 1.68 m along
+    ("segments = [{ line = { start = [10.72, 0.0, 1.0], end = [30.0, 0.0, 1.0] } }]\n",
+     "path.segments leaves the arm's reach: IK residual"),
+    (LINE + "initial_position = [50.0, 0.0, 1.0]\n",
+     "path.initial_position [50.  0.  1.] m is out of the arm's reach"),
+    (LINE + "initial_guess_deg = [0, 1, 2]\n",
+     "path.initial_guess_deg must be 6 angles, one per joint of the arm, got [0, 1, 2]"),
+    ("segments = [{ arc = { centre = [9.72, 0.0, 1.0], start = [10.72, 0.0, 1.0], "
+     "normal = [0, 0, 0], sweep = 1.0 } }]\n",
+     "path.segments: path segment 0: arc normal must not be zero"),
+]  # fmt: skip
+
+
+def error_lines(err: str) -> str:
+    """stderr less the compile reports (the reach check's IK program may be reported)."""
+    return "\n".join(
+        line for line in err.splitlines()
+        if ": compiled in " not in line and ": loaded from the compile cache in " not in line
+    )  # fmt: skip
+
+
+def test_a_path_the_arm_cannot_follow_is_refused_before_the_output_folder(tmp_path, capsys):
+    """Each of these ran, claimed --out (manifest.json, .lock, chunks/) and only then
+    failed; fixed, the config was refused there as another sweep's. Now sweep, worst-case
+    and tune refuse it as they read it, naming the key, and --out is never made."""
+    out = tmp_path / "out"
+    for i, (path, named) in enumerate(BAD_PATHS):
+        (tmp_path / f"path{i}.toml").write_text(SWEEP_ON_A_PATH + path)
+        (tmp_path / f"tune{i}.toml").write_text(
+            f'[tune]\nvariants = "path{i}.toml"\ncontroller = 4\ngains = ["c1"]\n'
+        )
+        for command, config in [("sweep", "path"), ("worst-case", "path"), ("tune", "tune")]:
+            code, err = run_cli([command, str(tmp_path / f"{config}{i}.toml"), "--out",
+                                 str(out)], capsys)  # fmt: skip
+            assert_one_line_error(code, error_lines(err), command)
+            assert named in err, err
+            assert not out.exists()
+
+
+def test_make_path_refuses_what_is_no_path_in_one_line():
+    z = (0.0, 0.0, 1.0)
+    bad = [
+        ([], "make_path needs at least one segment"),
+        ([("line", (0, 0), (1, 0))], r"path segment 0: line start must be 3 finite numbers"),
+        ([("line", (0, 0, math.nan), (1, 0, 0))], "line start must be 3 finite numbers"),
+        ([("line", (0, 0, 0), (1, 0, 0)), ("line", (1, 0, 0), (1, np.inf, 0))],
+         "path segment 1: line end must be 3 finite numbers"),
+        ([("arc", (0, 0, 0), (1, 0, 0), (0, 0, 0), 1.0)], "arc normal must not be zero"),
+        ([("arc", (0, 0, 0), (1, 0, 0), z, math.nan)], "arc sweep must be a finite number"),
+        ([("line", (0, 0, 0))], "a line has 2 values after its kind, got 1"),
+        ([("circle", 1.0)], "unknown kind 'circle'"),
+        ("line", "make_path takes a list of segments"),
+    ]  # fmt: skip
+    for segments, named in bad:
+        with pytest.raises(ValueError, match=named) as err:
+            ja.make_path(segments)
+        assert "\n" not in str(err.value)
+
+
+def test_check_reach_and_make_reference_refuse_an_initial_position_out_of_reach(arm):
+    far = ja.make_path([("line", (10.72, 0, 1), (30.0, 0, 1))])
+    with pytest.raises(ValueError, match=r"path leaves the arm's reach.* 1.677 m along it"):
+        ja.sim.check_reach(arm, far)
+    with pytest.raises(ValueError, match=r"initial_position \[50.  0.  1.\] m is out of"):
+        ja.sim.check_reach(arm, initial_position=(50.0, 0.0, 1.0))
+    ja.sim.check_reach(arm)  # the paper's path and start
+    with pytest.raises(ValueError, match="initial_position .* is out of the arm's reach"):
+        ja.make_reference(arm, ja.SimConfig(horizon=0.1), initial_position=(50.0, 0.0, 1.0))

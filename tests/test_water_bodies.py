@@ -163,6 +163,7 @@ tip = "{tip}"
 {cylinders}
 [path]
 segments = [{{ line = {{ start = [0.4, 0, 0.4], end = [0.45, 0, 0.4] }} }}]
+initial_guess_deg = [0, -17, 0, -126, 0, 115, 46]  # the IK reaches the tool-down pose from it
 """
 
 

@@ -21,6 +21,7 @@ from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
 from ._path import Desired as Desired
 from ._path import Path as Path
 from ._path import Reference as Reference
+from ._path import check_reach as check_reach
 from ._path import desired_motion as desired_motion
 from ._path import ik_tolerance as ik_tolerance
 from ._path import initial_configuration as initial_configuration
@@ -46,6 +47,7 @@ __all__ = [
     "Reference",
     "Rollout",
     "SimConfig",
+    "check_reach",
     "desired_at",
     "desired_motion",
     "ik_tolerance",

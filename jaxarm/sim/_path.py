@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import TYPE_CHECKING, NamedTuple
 
 import jax
@@ -12,6 +13,7 @@ import numpy as np
 from ..base._budget import check_reference
 from ..base._dtypes import check_dtypes, float_dtype
 from ..base._enums import TimeLaw, choices
+from ..base._errors import InputError
 from ..physics._arm import Arm
 from ..physics._kinematics import (
     IKResult,
@@ -71,6 +73,31 @@ class Path:
 jax.tree_util.register_dataclass(Path)  # static: the fields marked so
 
 
+def _three(what: str, x) -> np.ndarray:
+    """`x` as 3 finite numbers, or ValueError naming `what`."""
+    try:
+        p = np.asarray(x, float)
+    except (TypeError, ValueError):
+        p = None
+    if p is None or p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"{what} must be 3 finite numbers, got {x!r}")
+    return p
+
+
+def _angle(k: int, x) -> float:
+    """`x` as a finite float, or ValueError naming segment `k`'s sweep."""
+    try:
+        value = None if isinstance(x, str | bytes | bool) else float(np.asarray(x).item())
+    except (TypeError, ValueError):
+        value = None
+    if value is None or not np.isfinite(value):
+        raise ValueError(f"path segment {k}: arc sweep must be a finite number (rad), got {x!r}")
+    return value
+
+
+_SEGMENT_FORMS = "('line', start, end) or ('arc', centre, start, normal, sweep)"
+
+
 def make_path(segments, dtype=None) -> Path:
     """Builds a `Path` from segment descriptions, checking continuity.
 
@@ -83,19 +110,41 @@ def make_path(segments, dtype=None) -> Path:
         The path.
 
     Raises:
-        ValueError: on an unknown segment kind, a zero-length segment, or a gap
-            between consecutive segments.
+        ValueError: one line naming the segment: no segment at all, an unknown kind, a
+            point that is not 3 finite numbers, a zero or non-finite arc normal or
+            sweep, a zero-length segment, or a gap between consecutive segments.
     """
+    if isinstance(segments, str | bytes) or not hasattr(segments, "__iter__"):
+        raise ValueError(f"make_path takes a list of segments {_SEGMENT_FORMS}, got {segments!r}")
+    segments = list(segments)
+    if not segments:
+        raise ValueError(f"make_path needs at least one segment {_SEGMENT_FORMS}, got none")
     rows, arcs, ends = [], [], []
     for k, seg in enumerate(segments):
-        kind = seg[0]
+        kind = seg[0] if isinstance(seg, tuple | list) and seg else None
+        size = {"line": 3, "arc": 5}.get(kind) if isinstance(kind, str) else None
+        if size is None:
+            what = f"unknown kind {kind!r}" if isinstance(kind, str) else f"got {seg!r}"
+            raise ValueError(f"path segment {k}: {what} (segments are {_SEGMENT_FORMS})")
+        if len(seg) != size:
+            raise ValueError(
+                f"path segment {k}: a {kind} has {size - 1} values after its kind, got "
+                f"{len(seg) - 1} (segments are {_SEGMENT_FORMS})"
+            )
+        names = ("start", "end") if kind == "line" else ("centre", "start", "normal")
+        points = [
+            _three(f"path segment {k}: {kind} {name}", x)
+            for name, x in zip(names, seg[1 : 1 + len(names)], strict=True)
+        ]
         if kind == "line":
-            start, end = np.asarray(seg[1], float), np.asarray(seg[2], float)
+            start, end = points
             rows.append((start, end - start, np.zeros(3), 0.0))
             first = start
-        elif kind == "arc":
-            centre, start = np.asarray(seg[1], float), np.asarray(seg[2], float)
-            normal, sweep = np.asarray(seg[3], float), float(seg[4])
+        else:
+            centre, start, normal = points
+            sweep = _angle(k, seg[4])
+            if not np.linalg.norm(normal) > 0:
+                raise ValueError(f"path segment {k}: arc normal must not be zero, got {seg[3]!r}")
             normal = normal / np.linalg.norm(normal)
             radial = start - centre
             if abs(radial @ normal) > 1e-9:
@@ -106,8 +155,6 @@ def make_path(segments, dtype=None) -> Path:
             rows.append((centre, radial, lateral, sweep))
             first = start
             end = centre + np.cos(sweep) * radial + np.sin(sweep) * lateral
-        else:
-            raise ValueError(f"path segment {k}: unknown kind {kind!r} (use 'line' or 'arc')")
         if np.linalg.norm(rows[-1][1]) == 0 or (kind == "arc" and sweep == 0):
             raise ValueError(f"path segment {k} has zero length")
         if ends and np.linalg.norm(first - ends[-1]) > 1e-6:
@@ -317,6 +364,95 @@ def initial_configuration(
     return solve_task(arm, rotation, jnp.asarray(position, arm.dtype), guess)
 
 
+REACH_SAMPLES = 1024  # points of a path `check_reach` solves the IK at
+REACH_ITERATIONS = 10  # Newton steps at each, warm-started from the one before
+INITIAL_ITERATIONS = 40  # the closed loop's IK for its initial configuration
+
+
+@functools.partial(jax.jit, static_argnames=("samples",))
+def _path_reach(arm, path, rotation, position, guess, samples):
+    """(points, arc lengths, IK residual at each, the initial position's residual)."""
+    sigma = jnp.linspace(0.0, path.length(), samples)
+    points = jax.vmap(path.point)(sigma)
+    # the path's start (as `desired_motion` starts, with more steps) and the initial
+    # position (as `initial_state` solves it), both from the IK start: one program
+    start = lambda x: solve_task(arm, rotation, x, guess, iterations=INITIAL_ITERATIONS)
+    first = jax.vmap(start)(jnp.stack([points[0], position]))
+
+    def solve(q_prev, x):
+        result = solve_task(arm, rotation, x, q_prev, iterations=REACH_ITERATIONS)
+        return result.q, result.residual
+
+    _, residual = jax.lax.scan(solve, first.q[0], points)
+    return points, sigma, residual, first.residual[1]
+
+
+def check_reach(
+    arm: Arm,
+    path: Path | None = None,
+    *,
+    rotation=PAPER_ORIENTATION,
+    initial_position=PAPER_INITIAL_POSITION,
+    initial_guess_deg=None,
+    max_residual: float | None = None,
+) -> None:
+    """Refuses a path or an initial position the arm cannot reach, before a reference
+    is sampled or anything runs: the whole path (whatever part a horizon runs) at
+    `REACH_SAMPLES` points along its length, each IK warm-started from the one before,
+    as `make_reference` does along its samples; the initial position as the closed loop
+    solves it. The arguments are `make_reference`'s.
+
+    Raises:
+        ValueError: one line naming the first point out of reach (residual above
+            `max_residual`, default `ik_tolerance`), or the initial position (an
+            `InputError` of parameter "path" or "initial_position"); an IK start that is
+            not one angle per joint; a rotation for an arm of fewer than six joints.
+    """
+    path = paper_path(arm.dtype) if path is None else path
+    check_dtypes(arm=arm, path=path)
+    check_task(arm, rotation)
+    guess = _guess(arm, None if initial_guess_deg is None else np.radians(
+        np.asarray(initial_guess_deg, float)))  # fmt: skip
+    position = _three("initial_position", initial_position)
+    rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
+    points, sigma, residual, initial = _path_reach(
+        arm, path, rotation, jnp.asarray(position, arm.dtype), guess, REACH_SAMPLES
+    )
+    limit = ik_tolerance(arm.dtype) if max_residual is None else max_residual
+    residual = np.asarray(residual)
+    out = np.flatnonzero(~(residual <= limit))
+    if out.size:
+        first = int(out[0])
+        raise InputError(
+            "path",
+            f"leaves the arm's reach: IK residual {residual[first]:.3g} at point "
+            f"{np.asarray(points[first]).round(4)} m, {float(sigma[first]):.4g} m along it "
+            f"(the first of {out.size} of {len(residual)} points checked out of reach)",
+        )
+    _initial_refused(position, float(initial), limit)
+
+
+# The closed loop's IK for its initial configuration (`initial_state`), alone.
+_initial_solve = jax.jit(functools.partial(solve_task, iterations=INITIAL_ITERATIONS))
+
+
+def _check_initial(arm: Arm, rotation, position, guess, limit: float) -> None:
+    position = _three("initial_position", position)
+    rotation = None if rotation is None else jnp.asarray(rotation, arm.dtype)
+    result = _initial_solve(arm, rotation, jnp.asarray(position, arm.dtype),
+                            jnp.asarray(guess, arm.dtype))  # fmt: skip
+    _initial_refused(position, float(result.residual), limit)
+
+
+def _initial_refused(position: np.ndarray, residual: float, limit: float) -> None:
+    if not residual <= limit:
+        raise InputError(
+            "initial_position",
+            f"{position.round(4)} m is out of the arm's reach: IK residual {residual:.3g} "
+            "(with this rotation and IK start)",
+        )
+
+
 def ik_tolerance(dtype) -> float:
     """The largest IK residual `make_reference` accepts by default: 1e-8 in float64,
     1e-4 in narrower floats (their rounding alone leaves ~1e-6)."""
@@ -378,7 +514,8 @@ def make_reference(
 
     Raises:
         ValueError: if the path leaves the workspace (IK residual too large),
-            naming the first point out of reach.
+            naming the first point out of reach, or the initial position is out of
+            reach (the closed loop would start away from it).
     """
     path = paper_path(arm.dtype) if path is None else path
     check_dtypes(arm=arm, path=path)
@@ -410,6 +547,7 @@ def make_reference(
             f"{times[first]:.2f} s, point {np.asarray(desired.position[first]).round(4)} m "
             f"(the first of {out_of_reach.size} samples out of reach)"
         )
+    _check_initial(arm, rotation, initial_position, guess, max_residual)
     return Reference(
         time=jnp.asarray(times, arm.dtype),
         position=desired.position,

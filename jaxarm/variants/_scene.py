@@ -18,8 +18,9 @@ may name an arm and a path::
     initial_position = [0.47, 0.0, 0.52]   # default: the path's start
     initial_guess_deg = [0, -17, 0, -126, 0, 115, 46]
 
-Everything is read and checked here (the URDF loaded, the path built), before anything
-compiles; every error names the key.
+Everything is read and checked here (the URDF loaded, the path built, the IK solved along
+the whole path and at the initial position), before any closed loop compiles or any output
+folder is made; every error names the key.
 """
 
 from __future__ import annotations
@@ -30,12 +31,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..base._errors import InputError
 from ..physics._arm import Arm, improper_rotations, paper_arm
 from ..physics._urdf import Cylinder, load_urdf
 from ..sim._config import SimConfig
 from ..sim._path import (
     PAPER_ORIENTATION,
     Reference,
+    check_reach,
     make_path,
     make_reference,
 )
@@ -196,7 +199,8 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
 
     Raises:
         ValueError: naming the first bad key; a URDF `load_urdf` refuses; a path
-            whose segments do not join.
+            whose segments do not join; a path or initial position out of the arm's
+            reach; an IK start that is not one angle per joint.
     """
     arm_table, path_table = data.get("arm"), data.get("path")
     if arm_table is None and path_table is None:
@@ -220,7 +224,7 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
         if "cylinders" in arm_table:
             options["cylinders"] = _cylinders("arm.cylinders", arm_table["cylinders"])
         try:
-            _load(urdf, options, None)  # every refusal now, naming the URDF's problem
+            arm = _load(urdf, options, None)  # every refusal now, naming the URDF's problem
         except ValueError as err:
             raise ValueError(f"arm.urdf: {err}") from None
         with open(urdf, "rb") as f:
@@ -261,8 +265,35 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
         path_options = dict(
             rotation=rows, initial_position=_vector("path.initial_position", start, 3)
         )
+        arm = paper_arm() if urdf is None else arm
+        joints = arm.num_joints
+        if rows is not None and joints < 6:
+            raise ValueError(
+                f"path.rotation: an arm of {joints} joints cannot hold a full pose along a "
+                f'path: give rotation = "{FREE_ROTATION}" to track the position alone'
+            )
         if "initial_guess_deg" in path_table:
             guess = path_table["initial_guess_deg"]
-            n = len(guess) if isinstance(guess, list) else -1
-            path_options["initial_guess_deg"] = _vector("path.initial_guess_deg", guess, max(n, 1))
+            if not isinstance(guess, list) or len(guess) != joints:
+                raise ValueError(
+                    f"path.initial_guess_deg must be {joints} angles, one per joint of the "
+                    f"arm, got {guess!r}"
+                )
+            path_options["initial_guess_deg"] = _vector("path.initial_guess_deg", guess, joints)
+        _check_reach(arm, segments, path_options)
     return Scene(urdf, options, segments, path_options, digest)
+
+
+_REACH_KEYS = {"path": "path.segments", "initial_position": "path.initial_position"}
+
+
+def _check_reach(arm: Arm, segments, path_options: dict) -> None:
+    """The IK along the whole path and at the initial position, now: an arm that cannot
+    reach them is refused while the config is read, not after a run has claimed its
+    output folder (`check_reach`)."""
+    try:
+        check_reach(arm, make_path(segments, dtype=arm.dtype), **path_options)
+    except InputError as err:
+        if err.parameter not in _REACH_KEYS:
+            raise
+        raise ValueError(err.named(_REACH_KEYS[err.parameter])) from None
