@@ -388,3 +388,22 @@ def test_check_reach_and_make_reference_refuse_an_initial_position_out_of_reach(
     ja.sim.check_reach(arm)  # the paper's path and start
     with pytest.raises(ValueError, match="initial_position .* is out of the arm's reach"):
         ja.make_reference(arm, ja.SimConfig(horizon=0.1), initial_position=(50.0, 0.0, 1.0))
+
+
+# -- issue 35: a refused sweep folder is left as it was -------------------------------------
+
+
+def test_a_sweep_refused_for_its_folder_leaves_no_lock_in_it(tmp_path):
+    config = ja.sweep.load_sweep_config(SMOKE)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="is not empty and holds no manifest.json"):
+        ja.sweep.run_sweep(config, str(mine), progress=False)
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]  # no .lock
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "manifest.json").write_text(json.dumps({"config": {"variants": 99}}))
+    with pytest.raises(ValueError, match="holds a sweep made with a different config"):
+        ja.sweep.run_sweep(config, str(other), progress=False)
+    assert sorted(p.name for p in other.iterdir()) == ["manifest.json"]

@@ -184,30 +184,12 @@ def open_folder(out_dir: str, manifest: dict, runs: int) -> tuple[str, np.ndarra
     """
     path = os.path.join(out_dir, "manifest.json")
     chunk_dir = os.path.join(out_dir, "chunks")
-    # a JSON round trip, so tuples and lists compare equal
-    manifest = json.loads(json.dumps(manifest))
+    manifest = json.loads(json.dumps(manifest))  # as check_sweep_folder compares it
     identity = sweep_id(manifest)
-    if os.path.exists(path):
-        try:
-            with open(path) as f:
-                old = json.load(f)
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise ValueError(f"{path} is not a readable sweep manifest ({err})") from None
-        diff = differences(old, manifest)
-        if diff:
-            raise ValueError(
-                f"{out_dir} holds a sweep made with a different config or seed (differs in: "
-                f"{', '.join(diff)}); choose another folder, or delete this one to start over"
-            )
-    else:
-        if os.path.isdir(out_dir) and set(os.listdir(out_dir)) - {".lock"}:
-            mine = [p for p in chunk_files(chunk_dir) if _chunk_id(p) == identity]
-            if not mine:
-                raise ValueError(
-                    f"{out_dir} is not empty and holds no manifest.json, nor any chunk of this "
-                    "sweep; choose another folder, or delete this one to start over"
-                )
-            log.warning(f"sweep: {out_dir} lost its manifest.json; adopting its {len(mine)} "
+    adopted = check_sweep_folder(out_dir, manifest)
+    if not os.path.exists(path):
+        if adopted:
+            log.warning(f"sweep: {out_dir} lost its manifest.json; adopting its {adopted} "
                         "chunk file(s) of this very sweep (same sweep id)")  # fmt: skip
         os.makedirs(out_dir, exist_ok=True)
         write_text(path, json.dumps(manifest, indent=2))
@@ -225,6 +207,49 @@ def open_folder(out_dir: str, manifest: dict, runs: int) -> tuple[str, np.ndarra
             os.replace(chunk, chunk + ".rejected")
     owner, _ = _owners(chunk_dir, runs)  # overlapping chunks: an error now, not after the runs
     return chunk_dir, owner >= 0
+
+
+def check_sweep_folder(out_dir: str, manifest: dict) -> int:
+    """`open_folder`'s refusals, writing nothing: a sweep checks its folder with it
+    before it creates or locks the folder, so that a refused folder is left as it was.
+
+    Returns:
+        How many chunk files of this very sweep a folder that lost its manifest.json
+        holds (0 where it has its manifest, or is empty or absent).
+
+    Raises:
+        ValueError: if `out_dir` holds another sweep, or files but no manifest and no
+            chunk of this sweep.
+    """
+    path = os.path.join(out_dir, "manifest.json")
+    manifest = json.loads(json.dumps(manifest))  # a JSON round trip: tuples equal lists
+    if os.path.exists(path):
+        try:
+            with open(path) as f:
+                old = json.load(f)
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise ValueError(f"{path} is not a readable sweep manifest ({err})") from None
+        diff = differences(old, manifest)
+        if diff:
+            raise ValueError(
+                f"{out_dir} holds a sweep made with a different config or seed (differs in: "
+                f"{', '.join(diff)}); choose another folder, or delete this one to start over"
+            )
+        return 0
+    try:
+        held = set(os.listdir(out_dir)) - {".lock"} if os.path.isdir(out_dir) else set()
+    except OSError:
+        return 0  # unreadable: `check_output_folder` names the problem
+    if not held:
+        return 0
+    identity = sweep_id(manifest)
+    mine = [p for p in chunk_files(os.path.join(out_dir, "chunks")) if _chunk_id(p) == identity]
+    if not mine:
+        raise ValueError(
+            f"{out_dir} is not empty and holds no manifest.json, nor any chunk of this "
+            "sweep; choose another folder, or delete this one to start over"
+        )
+    return len(mine)
 
 
 def _chunk_id(path: str) -> str | None:

@@ -35,6 +35,7 @@ from ..io._report import (
 from ..io._store import (
     MANIFEST_FORMAT,
     check_output_folder,
+    check_sweep_folder,
     folder_lock,
     load_chunks,
     open_folder,
@@ -119,10 +120,12 @@ def run_sweep(
 
 def _open_on_main(stack: contextlib.ExitStack, out_dir, manifest, runs) -> np.ndarray:
     """Process 0 checks, locks (for the `stack`'s life) and opens the folder; every
-    process gets back which runs are done. A refusal on process 0 is raised on all."""
+    process gets back which runs are done. A refusal on process 0 is raised on all; a
+    folder that holds something else is refused before it is locked (no .lock left in it)."""
     done, refusal = np.zeros(runs, bool), ""
     if is_main():
         try:
+            check_sweep_folder(out_dir, manifest)
             check_output_folder(out_dir)
             stack.enter_context(folder_lock(out_dir))
             done = open_folder(out_dir, manifest, runs)[1]
