@@ -407,3 +407,48 @@ def test_a_sweep_refused_for_its_folder_leaves_no_lock_in_it(tmp_path):
     with pytest.raises(ValueError, match="holds a sweep made with a different config"):
         ja.sweep.run_sweep(config, str(other), progress=False)
     assert sorted(p.name for p in other.iterdir()) == ["manifest.json"]
+
+
+# -- issue 35: library calls with the wrong shapes ------------------------------------------
+
+
+def test_cylinders_of_the_wrong_shape_or_not_in_a_list_are_named():
+    from jaxarm.physics._bodies import check_cylinders
+
+    body = ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.1)
+    check_cylinders({"link3": [body], "link4": (body, body), "link5": []})
+    check_cylinders(None)
+    bad = [
+        ({"link3": [ja.Cylinder((0.0, 0.0), (0.0, 0.0, 0.1), 0.1)]},
+         r"cylinders\['link3'\]\[0\].start must be 3 finite numbers, got \(0.0, 0.0\)"),
+        ({"link3": body}, r"cylinders\['link3'\] must be a list of Cylinder, got one Cylinder"),
+        ({"link3": [(0, 0, 0)]}, r"cylinders\['link3'\]\[0\] must be a Cylinder"),
+        ({"link3": [body._replace(end=(0, math.nan, 0))]}, r"\.end must be 3 finite numbers"),
+        ({"link3": [body._replace(diameter=-0.1)]}, r"\.diameter must be positive"),
+        ({"link3": [body._replace(drag_coefficient=-1.0)]}, "drag_coefficient must be non-neg"),
+        ({"link3": [body._replace(flooded="no")]}, r"\.flooded must be True or False"),
+        ([body], "cylinders must map URDF link names to lists of Cylinder"),
+    ]  # fmt: skip
+    for cylinders, named in bad:
+        with pytest.raises(ValueError, match=named):
+            check_cylinders(cylinders)
+
+
+def test_stack_of_nothing_and_a_case_of_the_wrong_shape_are_named():
+    with pytest.raises(ValueError, match="stack needs at least one pytree"):
+        ja.stack([])
+    case = ja.paper_case(4)
+    ja.control.check_case(case)
+    ja.control.check_case(ja.stack([case, case]))  # batch axes first
+    bad = [
+        (case._replace(initial_offset=jnp.zeros(2)), r"Case.initial_offset must end in shape"
+         r" \(3,\) \(after any batch axes\), got \(2,\)"),
+        (case._replace(disturbance=case.disturbance._replace(phase=jnp.zeros((3, 2)))),
+         r"Case.disturbance.phase must end in shape \(3,\)"),
+        (case._replace(gains=case.gains._replace(force_gain=jnp.zeros(2))),
+         r"Case.gains.force_gain must end in shape \(3,\)"),
+        (case._replace(dilation0=jnp.zeros((6, 5, 1))), r"Case.dilation0 must end in shape"),
+    ]  # fmt: skip
+    for bad_case, named in bad:
+        with pytest.raises(ValueError, match=named):
+            ja.control.check_case(bad_case)

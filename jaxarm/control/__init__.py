@@ -10,6 +10,7 @@ from ._cases import Disturbance as Disturbance
 from ._cases import Gains as Gains
 from ._cases import Nominal as Nominal
 from ._cases import TunedGains as TunedGains
+from ._cases import check_case as check_case
 from ._cases import gains_for as gains_for
 from ._cases import make_gains as make_gains
 from ._cases import paper_case as paper_case
@@ -41,6 +42,7 @@ __all__ = [
     "Wavelet",
     "adaptation",
     "adaptive_rates",
+    "check_case",
     "control_torque",
     "gains_for",
     "make_gains",

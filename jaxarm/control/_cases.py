@@ -365,8 +365,49 @@ def check_gains_reach(tuned: TunedGains | None, numbers) -> None:
 
 
 def stack(trees):
-    """Stacks pytrees of equal structure along a new leading batch axis."""
+    """Stacks pytrees of equal structure (cases, arms ...) along a new leading batch axis.
+
+    Raises:
+        ValueError: for no pytree at all (there is nothing to take the structure from).
+    """
+    trees = list(trees)
+    if not trees:
+        raise ValueError("stack needs at least one pytree (a case, an arm ...), got none")
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def _case_shapes(case: Case) -> dict[str, tuple]:
+    """Case field -> its shape after any batch axes, n joints and m wavelets as the case's
+    own disturbance torque and â(0) have them."""
+    n, m = case.disturbance.torque.shape[-1:], case.dilation0.shape[-1:]
+    gains = {f"gains.{g}": (3,) if g == "force_gain" else () for g in Gains._fields}
+    nominal = {f"nominal.{k}": () for k in Nominal._fields}
+    disturbance = dict(onset=(), torque=n, force=(3,), force_amplitude=(3,), frequency=(),
+                       phase=(3,))  # fmt: skip
+    return {
+        **gains, "use_fs": (), "use_network": (), **nominal,
+        **{f"disturbance.{k}": v for k, v in disturbance.items()},
+        "dilation0": (*n, *m), "translation0": (), "weight0": (), "initial_offset": (3,),
+        "literal_pid": (),
+    }  # fmt: skip
+
+
+def check_case(case: Case) -> None:
+    """Raises ValueError, in one line naming the field, unless every field of `case` ends
+    in its shape (any batch axes before it): initial_offset, the forces, the phases and
+    force_gain 3 numbers, the disturbance torque n, â(0) (n, m) (n and m as the torque and
+    â(0) have them; `check_joint_counts` compares n with the arm's), the rest scalars.
+    A traced case is checked by its shapes alone."""
+    if not isinstance(case, Case):
+        raise ValueError(f"a Case is needed (from paper_case), got {type(case).__name__}")
+    for name, core in _case_shapes(case).items():
+        value = case
+        for part in name.split("."):
+            value = getattr(value, part)
+        shape = np.shape(value)
+        if len(shape) < len(core) or shape[len(shape) - len(core) :] != core:
+            raise ValueError(f"Case.{name} must end in shape {core} (after any batch axes), "
+                             f"got {shape}")  # fmt: skip
 
 
 def unstack(tree) -> list:

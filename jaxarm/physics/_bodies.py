@@ -5,6 +5,7 @@ Both plants (the recursive one here and `jaxarm.oracle`) build on these.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import jax
@@ -12,6 +13,57 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._arm import Arm
+
+
+def check_cylinders(cylinders, where: str = "cylinders") -> None:
+    """Raises ValueError, in one line naming the link and the body, unless `cylinders`
+    is what `load_urdf` takes: None, or URDF link name -> a list (or tuple) of
+    `Cylinder`s, each with a start and an end of 3 finite numbers, a positive finite
+    diameter, coefficients None or finite and non-negative, and `flooded` a bool.
+
+    A lone `Cylinder` where a list is expected is refused by name: it is a tuple too,
+    and read as one its numbers would be taken for cylinders.
+    """
+    from ._urdf import Cylinder  # _urdf builds on this module
+
+    if cylinders is None:
+        return
+    if not isinstance(cylinders, Mapping):
+        raise ValueError(
+            f"{where} must map URDF link names to lists of Cylinder, got {cylinders!r}"
+        )
+    for link, bodies in cylinders.items():
+        at = f"{where}[{link!r}]"
+        if isinstance(bodies, Cylinder):
+            raise ValueError(f"{at} must be a list of Cylinder, got one Cylinder: write [it]")
+        if not isinstance(bodies, list | tuple):
+            raise ValueError(f"{at} must be a list of Cylinder, got {bodies!r}")
+        for i, body in enumerate(bodies):
+            if not isinstance(body, Cylinder):
+                raise ValueError(f"{at}[{i}] must be a Cylinder, got {body!r}")
+            for name in ("start", "end"):
+                _finite(f"{at}[{i}].{name}", getattr(body, name), (3,), "3 finite numbers")
+            diameter = _finite(f"{at}[{i}].diameter", body.diameter, (), "a number")
+            if not diameter > 0:
+                raise ValueError(f"{at}[{i}].diameter must be positive, got {body.diameter!r}")
+            for name in ("drag_coefficient", "added_mass_coefficient"):
+                value = getattr(body, name)
+                if value is not None and not _finite(f"{at}[{i}].{name}", value, (),
+                                                     "None or a number") >= 0:  # fmt: skip
+                    raise ValueError(f"{at}[{i}].{name} must be non-negative, got {value!r}")
+            if not isinstance(body.flooded, bool | np.bool_):
+                raise ValueError(f"{at}[{i}].flooded must be True or False, got {body.flooded!r}")
+
+
+def _finite(where: str, x, shape: tuple, what: str) -> np.ndarray | float:
+    """`x` as finite numbers of `shape`, or ValueError naming `where`."""
+    try:
+        value = None if isinstance(x, str | bytes | bool) else np.asarray(x, float)
+    except (TypeError, ValueError):
+        value = None
+    if value is None or value.shape != shape or not np.all(np.isfinite(value)):
+        raise ValueError(f"{where} must be {what}, got {x!r}")
+    return float(value) if shape == () else value
 
 
 class CylinderGeometry(NamedTuple):
