@@ -89,13 +89,13 @@ def _reproduce(args) -> int:
 
 
 def _export_urdf(args) -> int:
+    from .io._store import write_text
     from .physics._arm import paper_arm
     from .physics._urdf import to_urdf
     from .variants._validate import positive_number
 
     text = to_urdf(paper_arm(link_diameter=positive_number("--link-diameter", args.link_diameter)))
-    with open(args.file, "w") as f:
-        f.write(text)
+    write_text(args.file, text)  # whole or not at all: a temporary file renamed onto it
     print(f"wrote {args.file}")
     return 0
 
@@ -106,6 +106,7 @@ def _join_processes(args) -> None:
     from .sweep._distributed import initialize
     from .variants._validate import non_negative_int, positive_int
 
+    positive_int("--coordinator-timeout", args.coordinator_timeout)  # used or not
     given = [args.coordinator is not None, args.num_processes is not None,
              args.process_id is not None]  # fmt: skip
     if any(given) and not all(given):
@@ -241,11 +242,24 @@ def _worst_case(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, its errors in one line as the commands' own are:
+    "jaxarm sweep: error: ... (see jaxarm sweep --help)", exit code 2 (argparse
+    prints its usage first, over several lines)."""
+
+    commands: dict[str, argparse.ArgumentParser]
+
+    def error(self, message: str):
+        _say_error(f"{self.prog}: error: {message} (see {self.prog} --help)")
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .paper._reproduce import DEFAULT_SEEDS
 
-    parser = argparse.ArgumentParser(prog="jaxarm", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="jaxarm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)  # its parsers are _Parsers
+    parser.commands = sub.choices
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
         "--no-compile-cache", action="store_true",
@@ -389,7 +403,10 @@ def _use_compile_cache(args) -> None:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # said by the command's parser, not by jaxarm's: it is the command's flag
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     _enable_x64()
     _log_to_stderr()
     from .base._compile import CompileReport

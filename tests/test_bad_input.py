@@ -7,6 +7,7 @@ Almost nothing here compiles: every refusal must come before the simulation.
 import json
 import math
 import os
+import tomllib
 
 import jax.numpy as jnp
 import numpy as np
@@ -452,3 +453,73 @@ def test_stack_of_nothing_and_a_case_of_the_wrong_shape_are_named():
     for bad_case, named in bad:
         with pytest.raises(ValueError, match=named):
             ja.control.check_case(bad_case)
+
+
+# -- issue 35: the command line and its outputs ---------------------------------------------
+
+
+def test_argparse_errors_are_one_line_naming_the_command(capsys):
+    cases = [
+        (["sweep", SMOKE, "--bogus"], "jaxarm sweep: error: unrecognized arguments: --bogus"),
+        (["sweep", SMOKE, "--variants", "x"], "jaxarm sweep: error: argument --variants: "),
+        (["worst-case"], "jaxarm worst-case: error: the following arguments are required"),
+        (["no-such-command"], "jaxarm: error: argument command: invalid choice"),
+    ]
+    for argv, said in cases:
+        with pytest.raises(SystemExit) as exit_:
+            main(argv)
+        err = capsys.readouterr().err
+        assert exit_.value.code == 2
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(said), err
+        assert lines[0].endswith("--help)") and "usage:" not in err
+
+
+def test_a_coordinator_timeout_below_one_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    for value in ("-5", "0"):
+        code, err = run_cli(["sweep", SMOKE, "--coordinator-timeout", value, "--out", str(out)],
+                            capsys)  # fmt: skip
+        assert_one_line_error(code, err, "sweep")
+        assert f"--coordinator-timeout must be a positive integer, got {value}" in err
+    assert not out.exists()
+    from jaxarm.sweep._distributed import initialize
+
+    with pytest.raises(ValueError, match="timeout must be a positive integer"):
+        initialize(timeout=-5)  # before JAX's runtime is touched
+
+
+def test_export_urdf_writes_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
+    target = tmp_path / "arm.urdf"
+    target.write_text("the old file")
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):  # the text goes to a temporary file in the folder, then is renamed
+        calls.append((os.path.dirname(src), os.path.basename(src), dst))
+        assert target.read_text() == "the old file"
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace)
+    assert main(["export-urdf", str(target)]) == 0
+    assert calls == [(str(tmp_path), f".tmp-{os.getpid()}-arm.urdf", str(target))]
+    assert "<robot" in target.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arm.urdf"]
+
+
+def test_summary_md_names_the_fixed_parameters_apart_from_the_varied(tmp_path):
+    drawn = 'k_r = { dist = "uniform", low = 20.0, high = 35.0, controllers = [2, 3, 4] }'
+    fixed = 'k_r = { dist = "fixed", value = 25.0, controllers = [2, 3, 4] }\nnetwork_weight0 = 0.0'
+    text = open(SMOKE).read().replace(drawn, fixed)
+    config = ja.sweep.parse_sweep_config(tomllib.loads(text), "smoke.toml")
+    variants = ja.variants.make_variants(config, 0)
+    metrics = {f: np.zeros(config.runs, bool if f in ja.sim._metrics.FLAGS else float)
+               for f in ja.Metrics._fields}  # fmt: skip
+    table = ja.io.results_table(variants, metrics)
+    summary = ja.io.summarize(table, config.controllers)
+    path = ja.io._report.write_summary_md(str(tmp_path / "summary.md"), summary, variants)
+    line = next(x for x in open(path).read().splitlines() if "Varied:" in x)
+    varied = line.split("Varied: ")[1]
+    assert varied.startswith("nominal_mass, nominal_gravity, torque_scale, onset, ")
+    assert "; fixed: k_r = 25 (case(s) 2, 3, 4), network_weight0 = 0." in varied
+    assert "k_r" not in varied.split("; fixed:")[0]

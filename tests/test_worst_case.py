@@ -7,6 +7,7 @@ One search problem (1 s of the paper's scenario, case 4, starting on the path so
 the disturbance moves the error) is compiled once and shared.
 """
 
+import json
 import tomllib
 
 import numpy as np
@@ -136,7 +137,7 @@ def test_an_interrupted_search_resumes_and_a_finished_one_is_read_back(problem, 
     again = run(_stop_at(""))  # finished: read back, nothing run (any log line would raise)
     for field in ("history", "values", "printed", "random_printed", "sensitivity", "seconds"):
         np.testing.assert_array_equal(getattr(again, field), getattr(resumed, field))
-    with pytest.raises(ValueError, match="holds another search"):
+    with pytest.raises(ValueError, match=r"holds another search \(differs in: iterations\)"):
         run(None, iterations=3)
 
 
@@ -297,3 +298,13 @@ def test_a_foreign_checkpoint_of_a_later_case_is_refused_before_the_first_runs(t
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "search_case4.npz holds another search" in err[0]
     assert sorted(p.name for p in out.iterdir()) == ["search_case4.npz"]  # case 2 never ran
+    # a checkpoint that records its settings: the refusal says which differ
+    argv = ["worst-case", str(path), "--out", str(out), "--iterations", "3"]
+    theirs = dict(iterations=3, learning_rate=0.3, seed=0, starts=4, metric="e_t")
+    np.savez(out / "search_case4.npz", key=np.asarray("another search"),
+             settings=np.asarray(json.dumps(theirs)))  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds another search (differs in: " in err[0], err
+    named = err[0].split("differs in: ")[1].split(")")[0].split(", ")
+    assert "metric" in named and "sim" in named and "iterations" not in named, named

@@ -111,7 +111,14 @@ def write_summary_csv(path: str, summary: list[dict]) -> str:
 def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
     config = variants.config
     sim = config.sim
-    varied = ", ".join(config.params) or "nothing"
+    varied = ", ".join(n for n, d in config.params.items() if d.dist != "fixed") or "nothing"
+    fixed = [
+        f"{name} = {d.value:g}"
+        + ("" if d.controllers is None else f" (case(s) {', '.join(map(str, d.controllers))})")
+        for name, d in config.params.items()
+        if d.dist == "fixed"
+    ]
+    varied += f"; fixed: {', '.join(fixed)}" if fixed else ""
     lines = [
         f"# Sweep `{config.name}`: {config.variants} variants x {len(config.controllers)} "
         f"controllers, seed {variants.seed}",

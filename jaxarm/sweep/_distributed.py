@@ -40,9 +40,12 @@ def initialize(
         timeout: seconds to wait for every process to join.
 
     Raises:
-        ValueError: if the coordinator does not answer within `timeout` (processes
-            other than 0 check it first: JAX's runtime would abort the process instead).
+        ValueError: for a timeout that is not a positive integer; if the coordinator does
+            not answer within `timeout` (processes other than 0 check it first: JAX's
+            runtime would abort the process instead).
     """
+    if isinstance(timeout, bool) or not isinstance(timeout, int) or timeout < 1:
+        raise InputError("timeout", f"must be a positive integer (seconds), got {timeout!r}")
     if coordinator is not None and process_id:
         _wait_for_coordinator(coordinator, timeout)
     elif coordinator is not None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import math
 import os
 import time
@@ -28,7 +29,7 @@ import optax
 from ..base._compile import compiler_options
 from ..base._enums import SearchMetric, parse
 from ..base._errors import InputError
-from ..io._store import write_npz
+from ..io._store import differences, write_npz
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import confirmed, needs_confirmation
 from ..variants._config import SweepConfig
@@ -96,6 +97,8 @@ class SearchProblem(NamedTuple):
         key: what defines the search (settings, box, draws), to match a checkpoint.
         confirm: values -> `Metrics` as printed at a quarter of a fixed step (None for
             the adaptive integrators), for the runs `printed` flags diverged.
+        settings: the key's parts by name, as JSON data: a checkpoint of another search
+            is refused naming the ones that differ.
     """
 
     controller: int
@@ -109,6 +112,7 @@ class SearchProblem(NamedTuple):
     traces: object
     key: str
     confirm: object = None
+    settings: dict | None = None
 
     def printed_check(self, values) -> tuple[np.ndarray, np.ndarray]:
         """((K,) the metric as printed, inf where the run diverged (the worst case there
@@ -166,7 +170,8 @@ def search_problem(
     if finer is not None:
         printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
         confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer, sweep.scene)
-    return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm)
+    settings = _problem_settings(controller, metric, starts, seed, sweep, box, drawn)
+    return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm, settings)
 
 
 def _check_defined(metric: str, batch, box: Box, horizon: float) -> None:
@@ -196,6 +201,24 @@ def _search_key(problem_key, iterations, learning_rate, seed, free, gradient_cos
     return repr((problem_key, iterations, learning_rate, seed, free, gradient_cost))
 
 
+def _problem_settings(controller, metric, starts, seed, sweep, box, drawn) -> dict:
+    """`_problem_key`'s parts by name (JSON data)."""
+    sim = {f.name: getattr(sweep.sim, f.name) for f in dataclasses.fields(sweep.sim)}
+    return json.loads(json.dumps(dict(
+        case=controller, metric=metric, starts=starts, seed=seed, sim=sim,
+        box=dict(parameters=list(box.names), low=box.low.tolist(), high=box.high.tolist()),
+        draws=np.asarray(drawn).tolist(),
+    ), default=str))  # fmt: skip
+
+
+def _search_settings(problem_settings, iterations, learning_rate, free, gradient_cost) -> dict:
+    """`_search_key`'s parts by name (JSON data)."""
+    return json.loads(json.dumps(dict(
+        problem_settings or {}, iterations=iterations, learning_rate=learning_rate,
+        free=None if free is None else list(free), gradient_cost=gradient_cost,
+    ), default=str))  # fmt: skip
+
+
 def check_search(
     config: SweepConfig,
     controller: int,
@@ -218,8 +241,12 @@ def check_search(
     """
     metric, box, sweep, _, _, drawn = _prepare(config, controller, metric, starts, seed)
     key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
+    settings = _search_settings(
+        _problem_settings(controller, metric, starts, seed, sweep, box, drawn),
+        iterations, learning_rate, free, gradient_cost,
+    )  # fmt: skip
     _read_checkpoint(checkpoint, _search_key(key, iterations, learning_rate, seed, free,
-                                             gradient_cost))  # fmt: skip
+                                             gradient_cost), settings)  # fmt: skip
 
 
 def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, seed: int):
@@ -329,10 +356,11 @@ def worst_case_search(
     ):  # fmt: skip
         raise InputError("gradient_cost", f"must be a number >= 1, got {gradient_cost!r}")
     key = _search_key(problem.key, iterations, learning_rate, seed, free, gradient_cost)
-    saved = _read_checkpoint(checkpoint, key)
+    settings = _search_settings(problem.settings, iterations, learning_rate, free, gradient_cost)
+    saved = _read_checkpoint(checkpoint, key, settings)
     if "sensitivity" in saved:
         return _search_from(problem, problem.box, saved)
-    store = _Checkpoint(checkpoint, key, float(saved.get("seconds", 0.0)))
+    store = _Checkpoint(checkpoint, key, float(saved.get("seconds", 0.0)), settings)
     mask = np.array([free is None or n in free for n in problem.box.names], float)
     ascent = _Ascent.resume(problem, optax.adam(learning_rate), saved)
     ascent.run(problem, mask, iterations, store, log)
@@ -367,8 +395,8 @@ def worst_case_search(
 class _Checkpoint:
     """Where a search writes its progress after every step (atomically), if anywhere."""
 
-    def __init__(self, path: str | None, key: str, seconds_before: float):
-        self.path, self.key = path, key
+    def __init__(self, path: str | None, key: str, seconds_before: float, settings: dict):
+        self.path, self.key, self.settings = path, key, json.dumps(settings, sort_keys=True)
         self.seconds_before, self.tic = seconds_before, time.perf_counter()
 
     def seconds(self) -> float:
@@ -381,7 +409,8 @@ class _Checkpoint:
         leaves = {f"adam{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(ascent.state))}
         more.setdefault("seconds", self.seconds())
         write_npz(
-            self.path, key=self.key, raw=ascent.raw, history=np.asarray(ascent.history),
+            self.path, key=self.key, settings=self.settings, raw=ascent.raw,
+            history=np.asarray(ascent.history),
             values=ascent.best, best_metric=ascent.best_metric,
             grad_seconds=ascent.grad_seconds, **leaves, **more,
         )  # fmt: skip
@@ -502,8 +531,9 @@ def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
     )  # fmt: skip
 
 
-def _read_checkpoint(path: str | None, key: str) -> dict:
-    """The arrays of a checkpoint of this search ({} if none yet)."""
+def _read_checkpoint(path: str | None, key: str, settings: dict) -> dict:
+    """The arrays of a checkpoint of this search ({} if none yet); one of another search
+    is refused naming the settings that differ (where it records them)."""
     if path is None or not os.path.exists(path):
         return {}
     try:
@@ -513,7 +543,19 @@ def _read_checkpoint(path: str | None, key: str) -> dict:
         raise ValueError(f"{path} is not a readable search checkpoint ({err}); remove it") from None
     if str(saved.get("key")) != key:
         raise ValueError(
-            f"{path} holds another search (other settings, box or draws): choose another folder "
-            "or remove the file to start afresh"
+            f"{path} holds another search ({_what_differs(saved, settings)}): choose another "
+            "folder or remove the file to start afresh"
         )
     return saved
+
+
+def _what_differs(saved: dict, settings: dict) -> str:
+    """'differs in: iterations, sim.horizon', or what can be said without its settings."""
+    try:
+        theirs = json.loads(str(saved["settings"]))
+    except (KeyError, ValueError):
+        theirs = None
+    differ = [] if not isinstance(theirs, dict) else differences(theirs, settings)
+    if not differ:
+        return "other settings, box or draws"
+    return f"differs in: {', '.join(differ)}"
