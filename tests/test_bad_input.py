@@ -7,6 +7,7 @@ Almost nothing here compiles: every refusal must come before the simulation.
 import json
 import math
 import os
+import tomllib
 
 import jax
 import jax.numpy as jnp
@@ -355,3 +356,222 @@ def test_an_inertia_no_body_has_is_refused_naming_its_link():
     bad[1] = -np.eye(3)
     with pytest.raises(ValueError, match=r"links \[2\] is not symmetric positive semi-definite"):
         _three_links(np.ones(3), bad)  # named it [np.int64(2)]
+
+
+# -- issue 35: a [path] the arm cannot follow is refused as its config is read -------------
+
+SWEEP_ON_A_PATH = """[sweep]
+controllers = [4]
+variants = 1
+chunk = 1
+[sim]
+horizon = 0.1
+path_duration = 1000.0
+[params]
+torque_scale = { dist = "uniform", low = 0.5, high = 1.5 }
+[path]
+"""
+LINE = "segments = [{ line = { start = [10.72, 0.0, 1.0], end = [10.72, -4.0, 1.0] } }]\n"
+BAD_PATHS = [
+    # the paper's arm reaches to about 12.4 m: the line leaves it 1.68 m along
+    ("segments = [{ line = { start = [10.72, 0.0, 1.0], end = [30.0, 0.0, 1.0] } }]\n",
+     "path.segments leaves the arm's reach: IK residual"),
+    (LINE + "initial_position = [50.0, 0.0, 1.0]\n",
+     "path.initial_position [50.  0.  1.] m is out of the arm's reach"),
+    (LINE + "initial_guess_deg = [0, 1, 2]\n",
+     "path.initial_guess_deg must be 6 angles, one per joint of the arm, got [0, 1, 2]"),
+    ("segments = [{ arc = { centre = [9.72, 0.0, 1.0], start = [10.72, 0.0, 1.0], "
+     "normal = [0, 0, 0], sweep = 1.0 } }]\n",
+     "path.segments: path segment 0: arc normal must not be zero"),
+]  # fmt: skip
+
+
+def error_lines(err: str) -> str:
+    """stderr less the compile reports (the reach check's IK program may be reported)."""
+    return "\n".join(
+        line for line in err.splitlines()
+        if ": compiled in " not in line and ": loaded from the compile cache in " not in line
+    )  # fmt: skip
+
+
+def test_a_path_the_arm_cannot_follow_is_refused_before_the_output_folder(tmp_path, capsys):
+    """Each of these ran, claimed --out (manifest.json, .lock, chunks/) and only then
+    failed; fixed, the config was refused there as another sweep's. Now sweep, worst-case
+    and tune refuse it as they read it, naming the key, and --out is never made."""
+    out = tmp_path / "out"
+    for i, (path, named) in enumerate(BAD_PATHS):
+        (tmp_path / f"path{i}.toml").write_text(SWEEP_ON_A_PATH + path)
+        (tmp_path / f"tune{i}.toml").write_text(
+            f'[tune]\nvariants = "path{i}.toml"\ncontroller = 4\ngains = ["c1"]\n'
+        )
+        for command, config in [("sweep", "path"), ("worst-case", "path"), ("tune", "tune")]:
+            code, err = run_cli([command, str(tmp_path / f"{config}{i}.toml"), "--out",
+                                 str(out)], capsys)  # fmt: skip
+            assert_one_line_error(code, error_lines(err), command)
+            assert named in err, err
+            assert not out.exists()
+
+
+def test_make_path_refuses_what_is_no_path_in_one_line():
+    z = (0.0, 0.0, 1.0)
+    bad = [
+        ([], "make_path needs at least one segment"),
+        ([("line", (0, 0), (1, 0))], r"path segment 0: line start must be 3 finite numbers"),
+        ([("line", (0, 0, math.nan), (1, 0, 0))], "line start must be 3 finite numbers"),
+        ([("line", (0, 0, 0), (1, 0, 0)), ("line", (1, 0, 0), (1, np.inf, 0))],
+         "path segment 1: line end must be 3 finite numbers"),
+        ([("arc", (0, 0, 0), (1, 0, 0), (0, 0, 0), 1.0)], "arc normal must not be zero"),
+        ([("arc", (0, 0, 0), (1, 0, 0), z, math.nan)], "arc sweep must be a finite number"),
+        ([("line", (0, 0, 0))], "a line has 2 values after its kind, got 1"),
+        ([("circle", 1.0)], "unknown kind 'circle'"),
+        ("line", "make_path takes a list of segments"),
+    ]  # fmt: skip
+    for segments, named in bad:
+        with pytest.raises(ValueError, match=named) as err:
+            ja.make_path(segments)
+        assert "\n" not in str(err.value)
+
+
+def test_check_reach_and_make_reference_refuse_an_initial_position_out_of_reach(arm):
+    far = ja.make_path([("line", (10.72, 0, 1), (30.0, 0, 1))])
+    with pytest.raises(ValueError, match=r"path leaves the arm's reach.* 1.677 m along it"):
+        ja.sim.check_reach(arm, far)
+    with pytest.raises(ValueError, match=r"initial_position \[50.  0.  1.\] m is out of"):
+        ja.sim.check_reach(arm, initial_position=(50.0, 0.0, 1.0))
+    ja.sim.check_reach(arm)  # the paper's path and start
+    with pytest.raises(ValueError, match="initial_position .* is out of the arm's reach"):
+        ja.make_reference(arm, ja.SimConfig(horizon=0.1), initial_position=(50.0, 0.0, 1.0))
+
+
+# -- issue 35: a refused sweep folder is left as it was -------------------------------------
+
+
+def test_a_sweep_refused_for_its_folder_leaves_no_lock_in_it(tmp_path):
+    config = ja.sweep.load_sweep_config(SMOKE)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="is not empty and holds no manifest.json"):
+        ja.sweep.run_sweep(config, str(mine), progress=False)
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]  # no .lock
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "manifest.json").write_text(json.dumps({"config": {"variants": 99}}))
+    with pytest.raises(ValueError, match="holds a sweep made with a different config"):
+        ja.sweep.run_sweep(config, str(other), progress=False)
+    assert sorted(p.name for p in other.iterdir()) == ["manifest.json"]
+
+
+# -- issue 35: library calls with the wrong shapes ------------------------------------------
+
+
+def test_cylinders_of_the_wrong_shape_or_not_in_a_list_are_named():
+    from jaxarm.physics._bodies import check_cylinders
+
+    body = ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.1)
+    check_cylinders({"link3": [body], "link4": (body, body), "link5": []})
+    check_cylinders(None)
+    bad = [
+        ({"link3": [ja.Cylinder((0.0, 0.0), (0.0, 0.0, 0.1), 0.1)]},
+         r"cylinders\['link3'\]\[0\].start must be 3 finite numbers, got \(0.0, 0.0\)"),
+        ({"link3": body}, r"cylinders\['link3'\] must be a list of Cylinder, got one Cylinder"),
+        ({"link3": [(0, 0, 0)]}, r"cylinders\['link3'\]\[0\] must be a Cylinder"),
+        ({"link3": [body._replace(end=(0, math.nan, 0))]}, r"\.end must be 3 finite numbers"),
+        ({"link3": [body._replace(diameter=-0.1)]}, r"\.diameter must be positive"),
+        ({"link3": [body._replace(drag_coefficient=-1.0)]}, "drag_coefficient must be non-neg"),
+        ({"link3": [body._replace(flooded="no")]}, r"\.flooded must be True or False"),
+        ([body], "cylinders must map URDF link names to lists of Cylinder"),
+    ]  # fmt: skip
+    for cylinders, named in bad:
+        with pytest.raises(ValueError, match=named):
+            check_cylinders(cylinders)
+
+
+def test_stack_of_nothing_and_a_case_of_the_wrong_shape_are_named():
+    with pytest.raises(ValueError, match="stack needs at least one pytree"):
+        ja.stack([])
+    case = ja.paper_case(4)
+    ja.control.check_case(case)
+    ja.control.check_case(ja.stack([case, case]))  # batch axes first
+    bad = [
+        (case._replace(initial_offset=jnp.zeros(2)), r"Case.initial_offset must end in shape"
+         r" \(3,\) \(after any batch axes\), got \(2,\)"),
+        (case._replace(disturbance=case.disturbance._replace(phase=jnp.zeros((3, 2)))),
+         r"Case.disturbance.phase must end in shape \(3,\)"),
+        (case._replace(gains=case.gains._replace(force_gain=jnp.zeros(2))),
+         r"Case.gains.force_gain must end in shape \(3,\)"),
+        (case._replace(dilation0=jnp.zeros((6, 5, 1))), r"Case.dilation0 must end in shape"),
+    ]  # fmt: skip
+    for bad_case, named in bad:
+        with pytest.raises(ValueError, match=named):
+            ja.control.check_case(bad_case)
+
+
+# -- issue 35: the command line and its outputs ---------------------------------------------
+
+
+def test_argparse_errors_are_one_line_naming_the_command(capsys):
+    cases = [
+        (["sweep", SMOKE, "--bogus"], "jaxarm sweep: error: unrecognized arguments: --bogus"),
+        (["sweep", SMOKE, "--variants", "x"], "jaxarm sweep: error: argument --variants: "),
+        (["worst-case"], "jaxarm worst-case: error: the following arguments are required"),
+        (["no-such-command"], "jaxarm: error: argument command: invalid choice"),
+    ]
+    for argv, said in cases:
+        with pytest.raises(SystemExit) as exit_:
+            main(argv)
+        err = capsys.readouterr().err
+        assert exit_.value.code == 2
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(said), err
+        assert lines[0].endswith("--help)") and "usage:" not in err
+
+
+def test_a_coordinator_timeout_below_one_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    for value in ("-5", "0"):
+        code, err = run_cli(["sweep", SMOKE, "--coordinator-timeout", value, "--out", str(out)],
+                            capsys)  # fmt: skip
+        assert_one_line_error(code, err, "sweep")
+        assert f"--coordinator-timeout must be a positive integer, got {value}" in err
+    assert not out.exists()
+    from jaxarm.sweep._distributed import initialize
+
+    with pytest.raises(ValueError, match="timeout must be a positive integer"):
+        initialize(timeout=-5)  # before JAX's runtime is touched
+
+
+def test_export_urdf_writes_whole_or_not_at_all(tmp_path, capsys, monkeypatch):
+    target = tmp_path / "arm.urdf"
+    target.write_text("the old file")
+    real_replace = os.replace
+    calls = []
+
+    def replace(src, dst):  # the text goes to a temporary file in the folder, then is renamed
+        calls.append((os.path.dirname(src), os.path.basename(src), dst))
+        assert target.read_text() == "the old file"
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", replace)
+    assert main(["export-urdf", str(target)]) == 0
+    assert calls == [(str(tmp_path), f".tmp-{os.getpid()}-arm.urdf", str(target))]
+    assert "<robot" in target.read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arm.urdf"]
+
+
+def test_summary_md_names_the_fixed_parameters_apart_from_the_varied(tmp_path):
+    drawn = 'k_r = { dist = "uniform", low = 20.0, high = 35.0, controllers = [2, 3, 4] }'
+    fixed = 'k_r = { dist = "fixed", value = 25.0, controllers = [2, 3, 4] }\nnetwork_weight0 = 0.0'
+    text = open(SMOKE).read().replace(drawn, fixed)
+    config = ja.sweep.parse_sweep_config(tomllib.loads(text), "smoke.toml")
+    variants = ja.variants.make_variants(config, 0)
+    metrics = {f: np.zeros(config.runs, bool if f in ja.sim._metrics.FLAGS else float)
+               for f in ja.Metrics._fields}  # fmt: skip
+    table = ja.io.results_table(variants, metrics)
+    summary = ja.io.summarize(table, config.controllers)
+    path = ja.io._report.write_summary_md(str(tmp_path / "summary.md"), summary, variants)
+    line = next(x for x in open(path).read().splitlines() if "Varied:" in x)
+    varied = line.split("Varied: ")[1]
+    assert varied.startswith("nominal_mass, nominal_gravity, torque_scale, onset, ")
+    assert "; fixed: k_r = 25 (case(s) 2, 3, 4), network_weight0 = 0." in varied
+    assert "k_r" not in varied.split("; fixed:")[0]
