@@ -358,7 +358,7 @@ def test_an_inertia_no_body_has_is_refused_naming_its_link():
         _three_links(np.ones(3), bad)  # named it [np.int64(2)]
 
 
-# -- issue 35: a [path] the arm cannot follow is refused as its config is read -------------
+# -- a [path] the arm cannot follow is refused as its config is read ----------------------
 
 SWEEP_ON_A_PATH = """[sweep]
 controllers = [4]
@@ -443,7 +443,7 @@ def test_check_reach_and_make_reference_refuse_an_initial_position_out_of_reach(
         ja.make_reference(arm, ja.SimConfig(horizon=0.1), initial_position=(50.0, 0.0, 1.0))
 
 
-# -- issue 35: a refused sweep folder is left as it was -------------------------------------
+# -- a refused sweep folder is left as it was ----------------------------------------------
 
 
 def test_a_sweep_refused_for_its_folder_leaves_no_lock_in_it(tmp_path):
@@ -462,7 +462,7 @@ def test_a_sweep_refused_for_its_folder_leaves_no_lock_in_it(tmp_path):
     assert sorted(p.name for p in other.iterdir()) == ["manifest.json"]
 
 
-# -- issue 35: library calls with the wrong shapes ------------------------------------------
+# -- library calls with the wrong shapes ---------------------------------------------------
 
 
 def test_cylinders_of_the_wrong_shape_or_not_in_a_list_are_named():
@@ -507,7 +507,7 @@ def test_stack_of_nothing_and_a_case_of_the_wrong_shape_are_named():
             ja.control.check_case(bad_case)
 
 
-# -- issue 35: the command line and its outputs ---------------------------------------------
+# -- the command line and its outputs ------------------------------------------------------
 
 
 def test_argparse_errors_are_one_line_naming_the_command(capsys):
