@@ -294,7 +294,7 @@ def test_a_flooded_flag_that_is_no_bool_is_refused_in_load_urdf(tmp_path):
     path = tmp_path / "arm.urdf"
     path.write_text(ja.to_urdf(ja.paper_arm()))
     body = ja.Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.1), 0.1, flooded="no")  # "no" is truthy
-    with pytest.raises(ValueError, match="cylinder_flooded must be .* booleans"):
+    with pytest.raises(ValueError, match=r"\['link3'\]\[0\].flooded must be True or False"):
         ja.load_urdf(str(path), cylinders={"link3": [body]})
 
 
@@ -505,6 +505,26 @@ def test_stack_of_nothing_and_a_case_of_the_wrong_shape_are_named():
     for bad_case, named in bad:
         with pytest.raises(ValueError, match=named):
             ja.control.check_case(bad_case)
+
+
+def test_the_entry_points_check_their_cases_cylinders_and_currents(arm, tmp_path):
+    """The checks above, where users meet them: before anything is traced."""
+    config = ja.SimConfig(horizon=0.1)
+    reference = ja.make_reference(arm, config)
+    offset = ja.paper_case(4)._replace(initial_offset=jnp.zeros(2))
+    with pytest.raises(ValueError, match=r"Case.initial_offset must end in shape \(3,\)"):
+        ja.simulate(arm, offset, reference, config)
+    with pytest.raises(ValueError, match="takes a batch of cases"):
+        ja.simulate_batch(arm, ja.paper_case(4), reference, config)  # IndexError before
+    path = tmp_path / "arm.urdf"
+    path.write_text(ja.to_urdf(arm))
+    body = ja.Cylinder((0.0, 0.0), (0.0, 0.0, 0.1), 0.1)
+    with pytest.raises(ValueError, match=r"cylinders\['link3'\]\[0\].start must be 3"):
+        ja.load_urdf(str(path), cylinders={"link3": [body]})
+    with pytest.raises(ValueError, match="must be a list of Cylinder, got one Cylinder"):
+        ja.load_urdf(str(path), cylinders={"link3": body._replace(start=(0.0, 0.0, 0.0))})
+    with pytest.raises(ValueError, match="current_profile given without current_speed"):
+        arm.replace(current_profile=((0.0, 1.0), (-10.0, 0.5)))
 
 
 # -- the command line and its outputs ------------------------------------------------------

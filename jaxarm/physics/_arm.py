@@ -291,6 +291,8 @@ def make_arm(
     arrays.update({name: (value, inertials[name]) for name, value in given.items()})
     if current_speed is None and current_heading is not None:
         raise ValueError("Arm.current_heading given without current_speed")
+    if current_speed is None and current_profile is not None:
+        raise ValueError("Arm.current_profile given without current_speed")
     if current_speed is not None:
         heading = 0.0 if current_heading is None else current_heading
         arrays.update(current_speed=(current_speed, ()), current_heading=(heading, ()))

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ._arm import DEFAULT_ADDED_MASS_COEFFICIENT, DEFAULT_DRAG_COEFFICIENT, Arm, make_arm
-from ._bodies import cylinder_geometry, link_inertia
+from ._bodies import check_cylinders, cylinder_geometry, link_inertia
 from ._urdf_read import Cylinder, Mass, Robot, collision_cylinders, read_inertial, read_robot
 
 PEDESTAL_DIAMETER = 0.4  # m, visual only: the pedestal is fixed to the base
@@ -279,6 +279,7 @@ def load_urdf(
             inequality); limits with lower above upper; an unknown link; a joint that
             moves no mass or inertia (`make_arm`: the mass matrix would be singular).
     """
+    check_cylinders(cylinders)
     robot = read_robot(source)
     locked = [locked] if isinstance(locked, str) else list(locked)
     unknown = sorted(set(locked) - set(robot.joints))

@@ -21,7 +21,7 @@ from ..base._carry import zeros_like_carry
 from ..base._compile import lazy_jit
 from ..base._dtypes import check_dtypes
 from ..base._enums import Integrator
-from ..control._cases import Case
+from ..control._cases import Case, check_case
 from ..control._laws import adaptive_rates, control_torque, surface, velocity_gain
 from ..control._state import LoopState
 from ..control._wavelet import Wavelet
@@ -249,6 +249,7 @@ def simulate(
         `Rollout`.
     """
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
+    check_case(case)
     check_joint_counts(arm, case, reference, model_arm)
     check_reference_for(reference, config)
     state0, fs0 = _start(arm, case, reference)
@@ -628,6 +629,9 @@ def simulate_batch(
         `Rollout` with a leading batch axis on every array.
     """
     check_dtypes(arm=arm, cases=cases, reference=reference, model_arm=model_arm)
+    check_case(cases)
+    if np.ndim(cases.disturbance.onset) == 0:  # a scalar per case
+        raise ValueError("simulate_batch takes a batch of cases (jaxarm.stack([...])), got one")
     check_joint_counts(arm, cases, reference, model_arm)
     check_reference_for(reference, config)  # here the settings are concrete
     batch = jax.tree.leaves(cases)[0].shape[0]
