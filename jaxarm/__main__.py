@@ -1,7 +1,5 @@
 """`python -m jaxarm ...` runs the command line, as `jaxarm ...` does."""
 
-import sys
+from .cli import entry
 
-from .cli import main
-
-sys.exit(main())
+entry()

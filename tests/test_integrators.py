@@ -1,6 +1,8 @@
 """The adaptive integrators against converged fixed-step RK4, their flags, the reference's
 interpolation between samples, and the gradient through them."""
 
+import warnings
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -243,3 +245,24 @@ def test_every_fixed_step_is_confirmed_by_rk4_at_a_quarter_step():
         assert finer.integrator is ja.Integrator.RK4 and finer.step == pytest.approx(0.0025)
         assert finer.horizon == 1000.0 and finer.record_interval == 0.05
     assert ja.SimConfig(integrator="bosh3").confirming() is None
+
+
+def test_float32_under_the_float64_tolerances_warns_once(monkeypatch):
+    """rtol 1e-6 is 8.4 float32 ulps: the pair's error estimate is rounding, its steps shrink
+    until the budget runs out (docs/performance.md, float32). Traced, not compiled."""
+    monkeypatch.setattr("jaxarm.sim._config._WARNED", set())
+    arm = ja.paper_arm(dtype=jnp.float32)
+    case = ja.paper_case(4, dtype=jnp.float32)
+
+    def trace(config):
+        reference = ja.make_reference(arm, config)
+        jax.eval_shape(lambda a, c, r: ja.simulate(a, c, r, config), arm, case, reference)
+
+    default = ja.SimConfig(horizon=0.1, integrator="bosh3")
+    with pytest.warns(UserWarning, match=r"rtol=1e-06 is below what float32 resolves"):
+        trace(default)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        trace(default)  # once
+        trace(ja.SimConfig(horizon=0.1, integrator="bosh3", rtol=1e-5, atol=1e-7))
+        trace(ja.SimConfig(horizon=0.1, integrator="rk4"))

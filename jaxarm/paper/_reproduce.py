@@ -8,6 +8,7 @@ decided on every seed. Case 2 also runs under the literal reading of Eq. (36).
 
 from __future__ import annotations
 
+import glob
 import os
 import shutil
 import tempfile
@@ -57,6 +58,7 @@ DEFAULT_SEEDS = 5
 # else in the folder).
 TABLES = ("table3.csv", "table3.md", "findings.md", "records.npz")
 FIGURE_KINDS = ("trajectory", "errors", "force")
+STAGING = ".reproduce-"  # the hidden folder a run writes its results into, then moves them
 OVERLAYS = ("cases234_errors.png", "cases234_errors_zoom.png")
 
 
@@ -416,7 +418,9 @@ def _reproduce_into(cases, out_dir, config, tuned, gains_path, seeds, literal, f
     elapsed = time.perf_counter() - start
     rows = table_rows(runs, config)
     notes = findings(rows, runs)
-    staging = tempfile.mkdtemp(prefix=".reproduce-", dir=out_dir)
+    for stale in glob.glob(os.path.join(out_dir, STAGING + "*")):  # of a run killed mid-write:
+        shutil.rmtree(stale, ignore_errors=True)  # the lock we hold says none is running
+    staging = tempfile.mkdtemp(prefix=STAGING, dir=out_dir)
     try:
         written = _write_results(staging, runs, rows, notes, config, gains_path, figures)
         names = [os.path.basename(p) for p in written]

@@ -35,7 +35,7 @@ from ._adaptive import (
     integrate_interval,
     start_solver,
 )
-from ._config import RK4_REAL_STABILITY, SimConfig
+from ._config import RK4_REAL_STABILITY, SimConfig, warn_unresolvable_tolerances
 from ._integrate import rk4_step, ros2_step
 from ._interpolate import desired_at
 from ._metrics import Metrics, Records
@@ -250,6 +250,7 @@ def simulate(
     """
     check_dtypes(arm=arm, case=case, reference=reference, model_arm=model_arm)
     check_case(case)
+    warn_unresolvable_tolerances(config, arm.dtype)
     check_joint_counts(arm, case, reference, model_arm)
     check_reference_for(reference, config)
     state0, fs0 = _start(arm, case, reference)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import warnings
 
 import numpy as np
 
@@ -229,3 +230,31 @@ def _is_bool(value) -> bool:
 def _divides(small: float, big: float) -> bool:
     ratio = big / small
     return round(ratio) >= 1 and abs(ratio - round(ratio)) < 1e-9 * ratio
+
+
+# An embedded pair's error estimate is the difference of two nearly equal solutions: below
+# about ten ulps of the state it is rounding, not truncation, and the step controller
+# shrinks the step until the budget runs out. Measured in float32 on case 4 over 1 s under
+# bosh3: rtol 1e-6 (the default, 8.4 ulps) spent the budget, 1e-5 and 1e-4 agree to 1e-5.
+RESOLVABLE_ULPS = 10
+_WARNED: set = set()
+
+
+def warn_unresolvable_tolerances(config: SimConfig, dtype) -> None:
+    """Warns once per (tolerances, dtype) when an adaptive pair's `rtol` is below what the
+    dtype resolves (`RESOLVABLE_ULPS` ulps): float32 under the float64 defaults."""
+    if not config.adaptive:
+        return
+    floor = RESOLVABLE_ULPS * float(np.finfo(np.dtype(dtype)).eps)
+    key = (config.rtol, config.atol, np.dtype(dtype).name)
+    if config.rtol >= floor or key in _WARNED:
+        return
+    _WARNED.add(key)
+    warnings.warn(
+        f"SimConfig.rtol={config.rtol:g} is below what {key[2]} resolves (about {floor:.1g}): "
+        f"{config.integrator} shrinks its steps until its budget runs out, and every run is "
+        "flagged integration_limit; switch float64 on (jax.config.update('jax_enable_x64', "
+        f"True)) or give rtol of at least {floor:.0e} (and atol to match)",
+        UserWarning,
+        stacklevel=3,
+    )

@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..base import _interrupt as interrupt
+
 
 class Progress:
     """Prints `label [#####.....] 50% 3/6 unit  12.3 unit/s  eta 4s` in place.
@@ -40,6 +42,7 @@ class Progress:
         self._first = None  # (time, done) at the first update: rates exclude compile time
 
     def update(self, done: float) -> None:
+        interrupt.check()  # between two pieces of work: a stop asked for is taken here
         self.done = float(done)
         if self.stream is None:
             return
