@@ -54,3 +54,18 @@ def test_a_planted_import_breaks_a_contract(tmp_path, module, line, broken):
     assert "1 kept, 1 broken" in result.stdout, result.stdout
     broken_section = result.stdout.split("Broken contracts", 1)[1]
     assert broken in broken_section, result.stdout
+
+
+def test_import_jaxarm_imports_no_jax_until_used_and_the_oracle_on_demand():
+    """`import jaxarm` loads names on first use (the CLI installs its signal handlers in
+    the 0.1 s before JAX imports), and the autodiff plant is found by name in a process that
+    never touched `jaxarm.oracle` (it registers itself there when imported)."""
+    code = (
+        "import sys; import jaxarm, jaxarm.cli; assert 'jax' not in sys.modules\n"
+        "import jaxarm as ja; from jaxarm.sim._closed_loop import plant_model\n"
+        "assert 'jaxarm.oracle' not in sys.modules\n"
+        "plant_model(ja.paper_arm(), ja.SimConfig(dynamics='autodiff'))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr

@@ -8,6 +8,7 @@ only this.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -118,9 +119,11 @@ def forward_dynamics_of(plant_terms: Callable, doc: str) -> Callable:
 
 # How each `Dynamics` turns an arm into its terms function (q, q̇, v) -> PlantTerms. The
 # recursive plant registers itself beside its code; the oracle registers itself when
-# `jaxarm.oracle` is imported (always, by `import jaxarm`), so the simulator selects
-# it by name without importing it.
+# `jaxarm.oracle` is imported, which `plant_for` does by name on the first use of
+# "autodiff" (`import jaxarm` imports nothing until used): the simulator selects it
+# without depending on it.
 _PLANTS: dict[Dynamics, Callable] = {}
+_HOMES = {Dynamics.AUTODIFF: "jaxarm.oracle"}  # where a plant registers itself
 
 
 def register_plant(dynamics: Dynamics, make: Callable) -> None:
@@ -130,7 +133,10 @@ def register_plant(dynamics: Dynamics, make: Callable) -> None:
 
 def plant_for(dynamics: Dynamics) -> Callable:
     """The registered `make(arm)` of `dynamics`."""
+    dynamics = Dynamics(dynamics)
+    if dynamics not in _PLANTS and dynamics in _HOMES:
+        importlib.import_module(_HOMES[dynamics])
     try:
-        return _PLANTS[Dynamics(dynamics)]
+        return _PLANTS[dynamics]
     except KeyError:
         raise ValueError(f"no plant is registered for dynamics {dynamics!r}") from None
