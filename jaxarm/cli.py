@@ -291,7 +291,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--integrator", default="bosh3",
         help="bosh3 (default: each run's step set by accuracy, rtol 1e-4), dopri5, rk4 "
-        "(fixed --step, the paper's literal 0.01 s), or ros2 (fixed --step, linearly implicit)",
+        "(fixed --step, the paper's literal 0.01 s), ros2 (fixed --step, linearly implicit), or "
+        "ros2-adaptive (linearly implicit, each run's step set by accuracy)",
     )  # fmt: skip
     rep.add_argument("--step", type=float, default=0.01,
                      help="the fixed step; the adaptive integrators' first step, s")  # fmt: skip

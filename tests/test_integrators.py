@@ -87,7 +87,7 @@ def switched_on_at(case, onset):
 
 
 def test_the_onset_is_stepped_onto_on_and_off_the_record_grid(arm):
-    """The disturbance switches on between two records and on one. The two pairs step
+    """The disturbance switches on between two records and on one. The three pairs step
     onto the onset and restart from its right-hand limit; RK4, whose step starts on the
     onset, integrates from the right-hand limit too: all agree with a tight dopri5, and
     RK4 converges at fourth order (from the left-hand limit it was first order)."""
@@ -101,6 +101,13 @@ def test_the_onset_is_stepped_onto_on_and_off_the_record_grid(arm):
                                          max_evaluations=1024))  # fmt: skip
     assert not (tight.integration_limit.any() or bosh3.integration_limit.any())
     assert_metrics_close(bosh3, tight, rtol=2e-5)
+    # The adaptive linearly implicit step too, at its own tolerance's accuracy: its error
+    # estimate is first order, so it is run at rtol 1e-4 (measured: E_y 5.1e-4, the rest
+    # within 2.7e-5 of the tight run; at 1e-6 it would need 36 000 evaluations in 1.5 s).
+    implicit = run(arm, cases, ja.SimConfig(**base, integrator="ros2-adaptive", rtol=1e-4,
+                                            atol=1e-6, max_evaluations=1024))  # fmt: skip
+    assert not implicit.integration_limit.any() and not implicit.diverged.any()
+    assert_metrics_close(implicit, tight, rtol=1e-3)
     errors = []
     for step in (0.005, 0.0025):
         rk4 = run(arm, cases, ja.SimConfig(**base, step=step))
@@ -138,11 +145,11 @@ def test_a_fixed_step_beyond_its_stability_is_flagged_not_diverged(arm):
         e_y(implicit), e_y(fine), e_y(coarse))  # fmt: skip
 
 
-# one fixed and one adaptive step in the default suite, the other two in the long tier
+# one fixed and one adaptive step in the default suite, the others in the long tier
 EVERY_INTEGRATOR = [
     "rk4",
     "bosh3",
-    *(pytest.param(i, marks=pytest.mark.long) for i in ("ros2", "dopri5")),
+    *(pytest.param(i, marks=pytest.mark.long) for i in ("ros2", "dopri5", "ros2-adaptive")),
 ]
 
 

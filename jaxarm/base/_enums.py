@@ -28,16 +28,20 @@ class Integrator(enum.StrEnum):
     ROS2 = "ros2"  # linearly implicit Rosenbrock-W, order 2, velocity feedback implicit
     BOSH3 = "bosh3"  # Bogacki-Shampine 3(2), step size set per variant by accuracy
     DOPRI5 = "dopri5"  # Dormand-Prince 5(4), step size set per variant by accuracy
+    # ROS2 with its embedded first-order solution, step size set per variant by accuracy
+    ROS2_ADAPTIVE = "ros2-adaptive"
 
     @property
     def adaptive(self) -> bool:
         """Whether each variant's step is set by accuracy (an embedded pair)."""
-        return self in (Integrator.BOSH3, Integrator.DOPRI5)
+        return self in (Integrator.BOSH3, Integrator.DOPRI5, Integrator.ROS2_ADAPTIVE)
 
     @property
     def label(self) -> str:
         """The name a report gives the method."""
-        return {"rk4": "RK4", "ros2": "ROS2 (linearly implicit)"}.get(self.value, self.value)
+        labels = {"rk4": "RK4", "ros2": "ROS2 (linearly implicit)",
+                  "ros2-adaptive": "adaptive ROS2 (linearly implicit)"}  # fmt: skip
+        return labels.get(self.value, self.value)
 
 
 class TimeLaw(enum.StrEnum):

@@ -25,20 +25,29 @@ import numpy as np
 
 
 class Tableau(NamedTuple):
-    """An embedded explicit Runge-Kutta pair whose last stage is at the step's end with
-    the solution's weights (first same as last).
+    """An embedded Runge-Kutta pair: explicit, with its last stage at the step's end with
+    the solution's weights (first same as last), or linearly implicit (Rosenbrock-W).
 
     Attributes:
-        a: (s, s) stage coefficients, strictly lower triangular; its last row is b.
-        error: (s,) weights of the error estimate, b minus the embedded weights.
-        c: (s,) stage times as fractions of the step (c[-1] = 1).
+        a: (s, s) stage coefficients, strictly lower triangular; for an explicit pair
+            its last row is the solution's weights.
+        error: (s,) weights of the error estimate, the solution's minus the embedded's.
+        c: (s,) stage times as fractions of the step (an explicit pair's c[-1] = 1).
         order: the embedded (lower) order plus one: the error estimate is O(h^order).
+        solution: (s,) the solution's weights, for a pair whose last stage is not the
+            step's end (None: first same as last); each step then evaluates every stage.
+        prior: (s, s) a Rosenbrock-W method's stage i solves W k_i = f(x_i) +
+            Σ_j prior[i][j] k_j with W = I - gamma h J (None: explicit).
+        gamma: the W matrix's γ.
     """
 
     a: tuple
     error: tuple
     c: tuple
     order: int
+    solution: tuple | None = None
+    prior: tuple | None = None
+    gamma: float = 0.0
 
 
 # Bogacki and Shampine's 3(2) pair (Appl. Math. Lett. 2, 1989): 3 new evaluations a step.
@@ -71,6 +80,22 @@ DORMAND_PRINCE = Tableau(
     ),
     c=(0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1, 1),
     order=5,
+)
+
+
+# ROS2 (Verwer, Spee, Blom and Hundsdorfer, SIAM J. Sci. Comput. 20, 1999; see
+# `ros2_step`) with the embedded first-order solution x + h k1 that its authors pair it with
+# for step-size control (as KPP and Drake's Rosenbrock2 do): no extra solve, the error
+# estimate h (k1 + k2) / 2. Two evaluations and two solves of W a step, W refactored at
+# every step (h changes it).
+ROS2_PAIR = Tableau(
+    a=((0, 0), (1, 0)),
+    error=(3 / 2 - 1, 1 / 2),
+    c=(0, 1),
+    order=2,
+    solution=(3 / 2, 1 / 2),
+    prior=((0, 0), (-2, 0)),
+    gamma=1 + 1 / np.sqrt(2),
 )
 
 
@@ -164,7 +189,8 @@ def integrate_interval(
 
     Args:
         f: (t, x) -> (ẋ, signals): the derivative, a pytree like x, and what the loop
-            reports at that instant.
+            reports at that instant; for a linearly implicit pair (t, x, (shift, prior))
+            -> (W⁻¹ (ẋ + prior), signals) with W = I - shift · J (see `ros2_step`).
         x0: the state at t0.
         solver: from `start_solver`, or the previous interval's `Interval.solver`.
         t0, t1: the interval; t1 == t0 evaluates the signals at t0 only.
@@ -185,6 +211,14 @@ def integrate_interval(
     e = jnp.asarray(np.asarray(tableau.error, float), dtype)
     alpha = 1.0 / tableau.order - 0.75 * control.beta
     right_of_jump = jnp.nextafter(jump, jnp.asarray(jnp.inf, dtype))
+    fsal = tableau.solution is None
+    if not fsal:
+        b = jnp.asarray(np.asarray(tableau.solution, float), dtype)
+    if tableau.prior is not None:
+        prior = jnp.asarray(np.asarray(tableau.prior, float), dtype)
+        evaluate = lambda t_, x_, h, k, i: f(t_, x_, (tableau.gamma * h, _weighted(k, prior[i])))
+    else:
+        evaluate = lambda t_, x_, h, k, i: f(t_, x_)
 
     def iteration(carry):
         t, x, sv, stage, n, signals0 = carry
@@ -196,26 +230,33 @@ def integrate_interval(
         # One evaluation: the step's start if it is still to be evaluated (at the jump,
         # its right-hand limit), else stage `stage`; the last stage at the step's end.
         i = jnp.where(sv.fresh, 0, stage)
-        t_i = jnp.where(i == stages - 1, t_end, t + c[i] * h)
+        at_end = (i == stages - 1) if fsal else (c[i] == 1)
+        t_i = jnp.where(at_end, t_end, t + c[i] * h)
         t_i = jnp.where(sv.fresh, jnp.where(t == jump, right_of_jump, t), t_i)
         x_i = jax.tree.map(lambda x_, s: x_ + h * s, x, _weighted(sv.k, a[i]))
-        k_i, sig_i = f(t_i, x_i)
+        k_i, sig_i = evaluate(t_i, x_i, h, sv.k, i)
         k = jax.tree.map(lambda s, v: s.at[i].set(v), sv.k, k_i)
         last = ~sv.fresh & (i == stages - 1)  # the step's end: accept or reject it
-        # The last stage is at the step's end with the solution's weights (FSAL): x_i.
-        norm = jax.lax.stop_gradient(_error_norm(x, x_i, _weighted(k, h * e), control))
+        if fsal:  # the last stage is at the step's end with the solution's weights: x_i
+            x_new = x_i
+        else:
+            x_new = jax.tree.map(lambda x_, s: x_ + h * s, x, _weighted(k, b))
+        norm = jax.lax.stop_gradient(_error_norm(x, x_new, _weighted(k, h * e), control))
         accept = last & (norm <= 1.0)  # False for NaN
         safe = jnp.where(jnp.isfinite(norm), jnp.maximum(norm, 1e-10), jnp.inf)
         grow = control.safety * safe**-alpha * sv.error**control.beta
         shrink = control.safety * safe ** (-1.0 / tableau.order)
         factor = jnp.clip(jnp.nan_to_num(jnp.where(accept, grow, shrink), nan=0.0),
                           control.min_factor, control.max_factor)  # fmt: skip
-        k = jax.tree.map(lambda s: jnp.where(accept, s.at[0].set(s[-1]), s), k)
-        # The signals at the current step's start: a fresh evaluation gives them, except
-        # at the jump, where a record keeps the left-hand limit (the disturbance is on
-        # for t > onset); an accepted step gives its end's.
-        initial = sv.fresh & (t != jump)
-        signals = jax.tree.map(lambda u, v: jnp.where(initial | accept, u, v), sig_i, sv.signals)
+        if fsal:
+            k = jax.tree.map(lambda s: jnp.where(accept, s.at[0].set(s[-1]), s), k)
+            # The signals at the current step's start: a fresh evaluation gives them,
+            # except at the jump, where a record keeps the left-hand limit (the
+            # disturbance is on for t > onset); an accepted step gives its end's.
+            given = (sv.fresh & (t != jump)) | accept
+        else:  # every step evaluates its start (its stage 0), at the jump from the right
+            given = i == 0
+        signals = jax.tree.map(lambda u, v: jnp.where(given, u, v), sig_i, sv.signals)
         signals0 = jax.tree.map(lambda u, v: jnp.where(n == 0, u, v), signals, signals0)
         sv = Solver(
             k,
@@ -225,14 +266,16 @@ def integrate_interval(
             jnp.where(accept, jnp.maximum(norm, 1e-4), sv.error),
         )
         t = jnp.where(accept, t_end, t)
-        x = jax.tree.map(lambda u, v: jnp.where(accept, u, v), x_i, x)
-        return t, x, sv, jnp.where(last, 1, i + 1), n + 1, signals0
+        x = jax.tree.map(lambda u, v: jnp.where(accept, u, v), x_new, x)
+        return t, x, sv, jnp.where(last, first_stage, i + 1), n + 1, signals0
 
     def running(carry):
         t, _, sv, _, n, _ = carry
         return ((t < t1) | sv.fresh) & (n < control.max_evaluations)
 
-    init = (t0, x0, solver, jnp.asarray(1, jnp.int32), jnp.asarray(0, jnp.int32), solver.signals)
+    first_stage = 1 if fsal else 0  # where a step after an accepted or rejected one starts
+    init = (t0, x0, solver, jnp.asarray(first_stage, jnp.int32), jnp.asarray(0, jnp.int32),
+            solver.signals)  # fmt: skip
     if bounded:
 
         def body(carry, _):

@@ -31,6 +31,7 @@ from . import _metrics as _metrics
 from ._adaptive import (
     BOGACKI_SHAMPINE,
     DORMAND_PRINCE,
+    ROS2_PAIR,
     StepControl,
     integrate_interval,
     start_solver,
@@ -444,7 +445,8 @@ def _accelerations(derivative: LoopState) -> jax.Array:
     return derivative.qd
 
 
-_TABLEAUS = {Integrator.BOSH3: BOGACKI_SHAMPINE, Integrator.DOPRI5: DORMAND_PRINCE}
+_TABLEAUS = {Integrator.BOSH3: BOGACKI_SHAMPINE, Integrator.DOPRI5: DORMAND_PRINCE,
+             Integrator.ROS2_ADAPTIVE: ROS2_PAIR}  # fmt: skip
 
 
 def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
@@ -475,7 +477,8 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
 
     def advance(state, row, solver):
         k, t1 = row
-        out = integrate(lambda t, x: rhs(at(t), x), state, solver, reference.time[k], t1)
+        out = integrate(lambda t, x, implicit=None: rhs(at(t), x, implicit), state, solver,
+                        reference.time[k], t1)  # fmt: skip
         return out.x, out.signals, out.solver, (out.evaluations, out.limit)
 
     def advance_sampled(state, row, solver):
@@ -490,7 +493,8 @@ def _adaptive(rhs, case: Case, reference: Reference, config: SimConfig, state0):
             t_b = jnp.where(p == periods - 1, t1, t0 + (t1 - t0) * (p + 1) / periods)
             held = _hold(rhs.sample, at(t_a), x)
             solver = solver._replace(fresh=solver.fresh | True)
-            out = integrate(lambda t, y: rhs.between(held, (t,), y), x, solver, t_a, t_b)
+            between = lambda t, y, implicit=None: rhs.between(held, (t,), y, implicit)
+            out = integrate(between, x, solver, t_a, t_b)
             effort = (evaluations + out.evaluations + 1, limit | out.limit)
             return (out.x, out.solver, *effort), held.signals
 

@@ -53,7 +53,8 @@ class SimConfig:
             folded into M + M_A before the solve, Verwer et al.'s second-order
             Rosenbrock-W method, stable past RK4's limit but of order 2); or
             "bosh3" / "dopri5", embedded pairs whose step each variant sets by accuracy
-            (`rtol`, `atol`), stepping onto the disturbance's onset.
+            (`rtol`, `atol`), stepping onto the disturbance's onset; or "ros2-adaptive",
+            ROS2 with its embedded first-order solution, its step set the same way.
         rtol, atol: the adaptive integrators' tolerances on every state component.
         max_evaluations: the adaptive integrators' budget of evaluations of the loop
             per record interval, or per control period with a sampled-data controller
