@@ -3,12 +3,12 @@ with strip-theory hydrodynamics, and URDF in and out."""
 
 from . import spatial as spatial
 from ._arm import Arm as Arm
-from ._arm import dh_placements as dh_placements
 from ._arm import make_arm as make_arm
 from ._arm import paper_arm as paper_arm
 from ._bodies import LinkInertia as LinkInertia
 from ._bodies import link_inertia as link_inertia
 from ._current import current_at as current_at
+from ._dh import dh_placements as dh_placements
 from ._kinematics import IKResult as IKResult
 from ._kinematics import forward_kinematics as forward_kinematics
 from ._kinematics import geometric_jacobian as geometric_jacobian

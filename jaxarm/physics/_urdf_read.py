@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._arm import TRIANGLE_TOLERANCE
+from ._arm_checks import TRIANGLE_TOLERANCE
 
 
 class Cylinder(NamedTuple):

@@ -32,7 +32,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..base._errors import InputError
-from ..physics._arm import Arm, improper_rotations, paper_arm
+from ..physics._arm import Arm, paper_arm
+from ..physics._arm_checks import improper_rotations
 from ..physics._urdf import Cylinder, load_urdf
 from ..sim._config import SimConfig
 from ..sim._path import (
