@@ -48,7 +48,7 @@ def test_an_arm_at_rest_in_a_current_feels_the_closed_form_drag():
 def test_a_current_is_the_arm_moving_the_other_way_in_still_water():
     """Galilean, per cylinder: the drag at (q, q̇) in a current u equals the drag in still
     water of strips whose velocities are shifted by -u (the plant's own drag wrench)."""
-    from jaxarm.physics import _recursive as rec
+    from jaxarm.physics import _strips as rec
 
     arm = current_arm()
     sp = ja.spatial_arm(arm)
