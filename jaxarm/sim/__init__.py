@@ -19,18 +19,18 @@ from ._path import PAPER_INITIAL_GUESS_DEG as PAPER_INITIAL_GUESS_DEG
 from ._path import PAPER_INITIAL_POSITION as PAPER_INITIAL_POSITION
 from ._path import PAPER_ORIENTATION as PAPER_ORIENTATION
 from ._path import Desired as Desired
-from ._path import Path as Path
 from ._path import Reference as Reference
-from ._path import check_reach as check_reach
 from ._path import desired_motion as desired_motion
 from ._path import ik_tolerance as ik_tolerance
 from ._path import initial_configuration as initial_configuration
-from ._path import make_path as make_path
 from ._path import make_reference as make_reference
-from ._path import paper_path as paper_path
 from ._progress import Progress as Progress
 from ._progress import ProgressChannel as ProgressChannel
 from ._progress import progress_channel as progress_channel
+from ._reach import check_reach as check_reach
+from ._segments import Path as Path
+from ._segments import make_path as make_path
+from ._segments import paper_path as paper_path
 
 __all__ = [
     "Desired",

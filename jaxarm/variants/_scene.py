@@ -36,13 +36,9 @@ from ..physics._arm import Arm, paper_arm
 from ..physics._arm_checks import improper_rotations
 from ..physics._urdf import Cylinder, load_urdf
 from ..sim._config import SimConfig
-from ..sim._path import (
-    PAPER_ORIENTATION,
-    Reference,
-    check_reach,
-    make_path,
-    make_reference,
-)
+from ..sim._path import PAPER_ORIENTATION, Reference, make_reference
+from ..sim._reach import check_reach
+from ..sim._segments import make_path
 from ._validate import unknown
 
 ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
