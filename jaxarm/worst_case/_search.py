@@ -8,17 +8,15 @@ sigmoid of a raw parameter onto its interval (log-scaled for loguniform), Adam o
 raw ones. The search runs the smoothed laws and metrics (`SimConfig(smooth=True)`);
 what it finds is re-evaluated as printed, and that is what is reported. Random search
 over the same box with the same compute (one gradient counted as its measured cost in
-forward rollouts) is the baseline.
+forward rollouts) is the baseline. The two methods are in `_ascent`, the compiled
+programs in `_programs`, the checkpoint that resumes a search in `_checkpoint`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
-import os
-import time
 from typing import NamedTuple
 
 import jax
@@ -26,16 +24,15 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ..base._compile import compiler_options
 from ..base._enums import SearchMetric, parse
 from ..base._errors import InputError
-from ..io._store import differences, write_npz
-from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import confirmed, needs_confirmation
 from ..variants._config import SweepConfig
-from ..variants._params import apply
 from ..variants._variants import make_variants, variant_batch
+from ._ascent import _Ascent, _gradient_cost, _random_search, _sensitivity
 from ._box import Box, uncertainty_box
+from ._checkpoint import _Checkpoint, _read_checkpoint
+from ._programs import _compiled, _Confirmation
 
 AFTER_ONSET = ("max_error_after_onset", "settling_time")  # metrics after the onset only
 
@@ -266,53 +263,6 @@ def _prepare(config: SweepConfig, controller: int, metric: str, starts: int, see
     return metric, box, sweep, variants, batch, drawn
 
 
-class _Confirmation:
-    """values -> `Metrics` as printed at the finer step; its reference made on first use."""
-
-    def __init__(self, printed, args, arm, sim, scene):
-        self.printed, self.args, self.arm, self.sim, self.scene = printed, args, arm, sim, scene
-        self.reference = None
-
-    def __call__(self, values):
-        if self.reference is None:
-            self.reference = self.scene.reference(self.arm, self.sim)
-        return self.printed(values, *self.args, self.reference)
-
-
-@functools.lru_cache(maxsize=8)
-def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple):
-    """(smooth, gradient, printed, traces) jitted once per program: every controller and every
-    call with the same box and settings reuses the compiles (the values are arguments)."""
-    smooth_runs = _runs_fn(sim, plant_varies, names, smooth=True, record=False)
-    smooth = lambda values, *a: getattr(smooth_runs(values, *a).metrics, metric)
-    printed_runs = _runs_fn(sim, plant_varies, names, smooth=False, record=False)
-
-    def total(values, *a):
-        per_start = smooth(values, *a)
-        return jnp.sum(per_start), per_start
-
-    jit = functools.partial(jax.jit, compiler_options=compiler_options(dict(options)))
-    return (
-        jit(smooth),
-        jit(jax.value_and_grad(total, has_aux=True)),
-        jit(lambda values, *a: printed_runs(values, *a).metrics),
-        jit(_runs_fn(sim, plant_varies, names, smooth=False, record=True)),
-    )
-
-
-def _runs_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth, record):
-    """(values (K, P), cases, arms, model, reference) -> the K runs' `Rollout`."""
-    sim = dataclasses.replace(sim, smooth=smooth, record=record)
-    run = vmap_simulate(plant_varies)
-
-    def runs_of(values, cases, arms, model_arm, reference):
-        for j, name in enumerate(names):
-            cases, arms = apply(name, cases, arms, values[:, j])
-        return run(arms, cases, reference, sim, model_arm, None)
-
-    return runs_of
-
-
 def worst_case_search(
     problem: SearchProblem,
     *,
@@ -392,135 +342,6 @@ def worst_case_search(
     return _search_from(problem, problem.box, dict(history=history, values=ascent.best, **result))
 
 
-class _Checkpoint:
-    """Where a search writes its progress after every step (atomically), if anywhere."""
-
-    def __init__(self, path: str | None, key: str, seconds_before: float, settings: dict):
-        self.path, self.key, self.settings = path, key, json.dumps(settings, sort_keys=True)
-        self.seconds_before, self.tic = seconds_before, time.perf_counter()
-
-    def seconds(self) -> float:
-        """The search's time, over every session that worked on it."""
-        return self.seconds_before + time.perf_counter() - self.tic
-
-    def write(self, ascent: _Ascent, **more) -> None:
-        if self.path is None:
-            return
-        leaves = {f"adam{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(ascent.state))}
-        more.setdefault("seconds", self.seconds())
-        write_npz(
-            self.path, key=self.key, settings=self.settings, raw=ascent.raw,
-            history=np.asarray(ascent.history),
-            values=ascent.best, best_metric=ascent.best_metric,
-            grad_seconds=ascent.grad_seconds, **leaves, **more,
-        )  # fmt: skip
-
-
-@dataclasses.dataclass
-class _Ascent:
-    """The gradient ascent's state: Adam on the raw coordinates, from every start."""
-
-    optimizer: optax.GradientTransformation
-    raw: jax.Array  # (K, P) raw coordinates of the K starts
-    state: optax.OptState
-    history: list  # per iteration, (K,) metric of each start
-    best: np.ndarray  # (K, P) values of each start's best point so far
-    best_metric: np.ndarray  # (K,)
-    grad_seconds: list  # wall time of each gradient after the first of a session
-
-    @classmethod
-    def resume(cls, problem: SearchProblem, optimizer, saved: dict) -> _Ascent:
-        """From the drawn starts, or where a checkpoint left off."""
-        box = problem.box
-        raw = jnp.asarray(saved.get("raw", box.raw(problem.drawn)))
-        state = optimizer.init(raw)
-        if "raw" in saved:
-            treedef = jax.tree.structure(state)
-            state = jax.tree.unflatten(treedef, [jnp.asarray(saved[f"adam{i}"])
-                                                 for i in range(treedef.num_leaves)])  # fmt: skip
-        return cls(
-            optimizer, raw, state, list(saved.get("history", [])),
-            saved.get("values", np.asarray(box.values(raw))),
-            saved.get("best_metric", np.full(len(problem.drawn), -np.inf)),
-            list(saved.get("grad_seconds", [])),
-        )  # fmt: skip
-
-    def run(self, problem: SearchProblem, mask, iterations: int, store: _Checkpoint, log) -> None:
-        """The steps left up to `iterations`, and the last point's metric."""
-        box, args = problem.box, problem.args
-        slope = jax.jit(lambda r: jax.jvp(box.values, (r,), (jnp.ones_like(r),))[1])  # elementwise
-        first = len(self.history)
-        for it in range(first, iterations + 1):
-            values = box.values(self.raw)
-            if it == iterations:  # the last point needs only its value
-                per_start = np.asarray(problem.smooth(values, *args))
-            else:
-                t0 = time.perf_counter()
-                (_, per_start), grad_v = problem.gradient(values, *args)
-                per_start = np.asarray(per_start)
-                if it > first:  # the first gradient of a session compiles
-                    self.grad_seconds.append(time.perf_counter() - t0)
-            self.history.append(per_start)
-            better = per_start > self.best_metric
-            self.best = np.where(better[:, None], np.asarray(values), self.best)
-            self.best_metric = np.where(better, per_start, self.best_metric)
-            if it < iterations:
-                grad_raw = grad_v * slope(self.raw) * mask
-                grad_raw = jnp.where(jnp.isfinite(grad_raw), grad_raw, 0.0)
-                updates, self.state = self.optimizer.update(-grad_raw, self.state, self.raw)
-                self.raw = optax.apply_updates(self.raw, updates)  # ascent: -grad above
-                if log is not None:
-                    log(f"case {problem.controller} iteration {it + 1}/{iterations}: "
-                        f"{problem.metric} {float(np.nanmax(per_start)):.5g} (best start, "
-                        "smoothed)")  # fmt: skip
-            store.write(self)
-
-
-def _gradient_cost(problem: SearchProblem, raw, grad_seconds: list) -> float:
-    """One gradient in forward passes, both timed after their compiles (a search of one
-    iteration timed no gradient after its compile: one is timed here)."""
-    values = problem.box.values(raw)
-    t0 = time.perf_counter()
-    jax.block_until_ready(problem.smooth(values, *problem.args))
-    forward_s = time.perf_counter() - t0
-    if not grad_seconds:
-        t0 = time.perf_counter()
-        jax.block_until_ready(problem.gradient(values, *problem.args))
-        grad_seconds = [time.perf_counter() - t0]
-    gradient_s = float(np.median(grad_seconds))
-    return max(1.0, gradient_s / forward_s)
-
-
-def _random_search(problem: SearchProblem, mask, seed: int, rollouts: float, found: tuple,
-                   save, log):  # fmt: skip
-    """Random points of the box in whole batches of K, at least `rollouts` of them, and
-    their printed metric and integration-limit flags (continuing `found`, two lists;
-    `save(found)` after each batch)."""
-    box, starts = problem.box, len(problem.drawn)
-    budget = max(starts, starts * math.ceil(rollouts / starts))
-    rng = np.random.default_rng([seed, 7])
-    points = np.asarray(box.from_unit(rng.random((budget, len(box.names))), np))
-    drawn = np.tile(problem.drawn, (budget // starts, 1))
-    points = np.where(mask[None, :] > 0, points, drawn)
-    for k in range(len(found[0]), budget, starts):
-        metric, limited = problem.printed_check(points[k : k + starts])
-        found[0].extend(metric)
-        found[1].extend(limited)
-        save(found)
-        done = k // starts + 1
-        if log is not None and done % max(1, budget // starts // 10) == 0:
-            log(f"case {problem.controller} random search: {k + starts}/{budget} rollouts")
-    return points, found
-
-
-def _sensitivity(problem: SearchProblem) -> np.ndarray:
-    """(P,) the metric's gradient at the box's centre, times each interval's width."""
-    box = problem.box
-    centre = np.tile(box.centre(), (len(problem.drawn), 1))
-    _, grad_c = problem.gradient(jnp.asarray(centre), *problem.args)
-    return np.asarray(grad_c)[0] * (box.high - box.low)
-
-
 def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
     return Search(
         problem.controller, box, np.asarray(f["history"]), np.asarray(f["values"]),
@@ -529,33 +350,3 @@ def _search_from(problem: SearchProblem, box: Box, f: dict) -> Search:
         np.asarray(f["sensitivity"]), float(f["seconds"]),
         np.asarray(f["printed_limit"], bool), np.asarray(f["random_limit"], bool),
     )  # fmt: skip
-
-
-def _read_checkpoint(path: str | None, key: str, settings: dict) -> dict:
-    """The arrays of a checkpoint of this search ({} if none yet); one of another search
-    is refused naming the settings that differ (where it records them)."""
-    if path is None or not os.path.exists(path):
-        return {}
-    try:
-        with np.load(path, allow_pickle=False) as f:
-            saved = {k: f[k] for k in f.files}
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path} is not a readable search checkpoint ({err}); remove it") from None
-    if str(saved.get("key")) != key:
-        raise ValueError(
-            f"{path} holds another search ({_what_differs(saved, settings)}): choose another "
-            "folder or remove the file to start afresh"
-        )
-    return saved
-
-
-def _what_differs(saved: dict, settings: dict) -> str:
-    """'differs in: iterations, sim.horizon', or what can be said without its settings."""
-    try:
-        theirs = json.loads(str(saved["settings"]))
-    except (KeyError, ValueError):
-        theirs = None
-    differ = [] if not isinstance(theirs, dict) else differences(theirs, settings)
-    if not differ:
-        return "other settings, box or draws"
-    return f"differs in: {', '.join(differ)}"
