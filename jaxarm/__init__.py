@@ -14,7 +14,6 @@ Importing jaxarm changes nothing global: float64 is switched on by you
 
 import importlib
 import importlib.metadata
-import warnings
 from typing import TYPE_CHECKING as _TYPE_CHECKING
 
 if _TYPE_CHECKING:  # for type checkers and editors; at run time each name loads on first use
@@ -333,96 +332,12 @@ __all__ = [
     "worst_case",
 ]
 
-# Names of the flat 0.1 API that moved into a namespace: (module, name) of their new home.
-# They still resolve, with a DeprecationWarning that says where they live now.
-_MOVED = {
-    "christoffel_product": ("oracle", "christoffel_product"),
-    "Box": ("worst_case", "Box"),
-    "CaseRuns": ("paper", "CaseRuns"),
-    "DYNAMICS": ("base", "Dynamics"),
-    "Distribution": ("variants", "Distribution"),
-    "LITERAL": ("paper", "LITERAL"),
-    "LossScale": ("tuning", "LossScale"),
-    "LossWeights": ("tuning", "LossWeights"),
-    "PARAMS": ("variants", "PARAMS"),
-    "PID_SURFACES": ("base", "PidSurface"),
-    "PROGRESS_EVERY": ("sim", "PROGRESS_EVERY"),
-    "Param": ("variants", "Param"),
-    "PreparedChunk": ("sweep", "PreparedChunk"),
-    "ProgressChannel": ("sim", "ProgressChannel"),
-    "RUN_NAMES": ("paper", "RUN_NAMES"),
-    "SEARCH_METRICS": ("base", "SearchMetric"),
-    "Search": ("worst_case", "Search"),
-    "SearchProblem": ("worst_case", "SearchProblem"),
-    "SweepConfig": ("sweep", "SweepConfig"),
-    "SweepResult": ("sweep", "SweepResult"),
-    "TIME_LAWS": ("base", "TimeLaw"),
-    "TUNABLE_GAINS": ("tuning", "TUNABLE_GAINS"),
-    "TuneConfig": ("tuning", "TuneConfig"),
-    "TuneHistory": ("tuning", "TuneHistory"),
-    "TuneProblem": ("tuning", "TuneProblem"),
-    "VariantBatch": ("variants", "VariantBatch"),
-    "Variants": ("variants", "Variants"),
-    "acceleration": ("physics", "acceleration"),
-    "agreement": ("worst_case", "agreement"),
-    "batch_metrics": ("tuning", "batch_metrics"),
-    "case_figures": ("io", "case_figures"),
-    "compare_gains": ("tuning", "compare_gains"),
-    "findings": ("paper", "findings"),
-    "gain_scales": ("tuning", "gain_scales"),
-    "gains_to_raw": ("tuning", "gains_to_raw"),
-    "ik_tolerance": ("sim", "ik_tolerance"),
-    "load_gains": ("tuning", "load_gains"),
-    "load_sweep_config": ("sweep", "load_sweep_config"),
-    "load_tune_config": ("tuning", "load_tune_config"),
-    "make_optimizer": ("tuning", "make_optimizer"),
-    "make_variants": ("variants", "make_variants"),
-    "monte_carlo_correlation": ("worst_case", "monte_carlo_correlation"),
-    "parse_sweep_config": ("sweep", "parse_sweep_config"),
-    "parse_tune_config": ("tuning", "parse_tune_config"),
-    "plot_loss": ("tuning", "plot_loss"),
-    "plot_search": ("worst_case", "plot_search"),
-    "plot_worst_traces": ("worst_case", "plot_worst_traces"),
-    "prepare_chunk": ("sweep", "prepare_chunk"),
-    "progress_channel": ("sim", "progress_channel"),
-    "raw_to_gains": ("tuning", "raw_to_gains"),
-    "read_variants_csv": ("io", "read_variants_csv"),
-    "reproduce": ("paper", "reproduce"),
-    "results_table": ("io", "results_table"),
-    "rollout_loss": ("tuning", "rollout_loss"),
-    "run_cases": ("paper", "run_cases"),
-    "run_chunk": ("sweep", "run_chunk"),
-    "run_sweep": ("sweep", "run_sweep"),
-    "run_values": ("variants", "run_values"),
-    "sample_variants": ("variants", "sample_variants"),
-    "save_gains": ("tuning", "save_gains"),
-    "search_problem": ("worst_case", "search_problem"),
-    "spatial_plant_terms": ("physics", "spatial_plant_terms"),
-    "summarize": ("io", "summarize"),
-    "table_rows": ("paper", "table_rows"),
-    "tune": ("tuning", "tune"),
-    "tune_report": ("tuning", "tune_report"),
-    "tuning_config": ("tuning", "tuning_config"),
-    "tuning_problem": ("tuning", "tuning_problem"),
-    "uncertainty_box": ("worst_case", "uncertainty_box"),
-    "variant_batch": ("variants", "variant_batch"),
-    "with_overrides": ("variants._config", "with_overrides"),
-    "worst_case_report": ("worst_case", "worst_case_report"),
-    "worst_case_search": ("worst_case", "worst_case_search"),
-    "write_chunk": ("io", "write_chunk"),
-    "write_tables": ("paper", "write_tables"),
-    "write_worst_cases_csv": ("worst_case", "write_worst_cases_csv"),
-}
-_ENUM_TUPLES = {"PID_SURFACES", "TIME_LAWS", "DYNAMICS", "SEARCH_METRICS"}
-
 
 def __getattr__(name: str):
     if name in _SUBPACKAGES:
         value = importlib.import_module(f"jaxarm.{name}")
     elif name in _HOME:
         value = getattr(importlib.import_module(f"jaxarm.{_HOME[name]}"), name)
-    elif name in _MOVED:
-        return _moved(name)
     else:
         raise AttributeError(f"module 'jaxarm' has no attribute {name!r}")
     globals()[name] = value  # loaded once
@@ -431,14 +346,3 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
-
-
-def _moved(name: str):
-    module, new_name = _MOVED[name]
-    value = getattr(importlib.import_module(f"jaxarm.{module}"), new_name)
-    new_place = f"jaxarm.{module.split('._')[0]}.{new_name}"
-    if name in _ENUM_TUPLES:  # the 0.1 tuples of strings are enums now
-        value = tuple(member.value for member in value)
-        new_place = f"tuple({new_place})"
-    warnings.warn(f"jaxarm.{name} moved: use {new_place}", DeprecationWarning, stacklevel=3)
-    return value

@@ -4,7 +4,6 @@ changes nothing global."""
 import importlib
 import subprocess
 import sys
-import warnings
 
 import pytest
 
@@ -40,20 +39,16 @@ def test_the_core_is_at_the_top_and_the_studies_in_namespaces():
     assert ja.paper.reproduce and ja.io.read_variants_csv
 
 
-def test_a_moved_name_still_resolves_with_a_warning_naming_its_new_place():
-    with pytest.warns(DeprecationWarning, match=r"jaxarm\.run_sweep moved: use jaxarm\.sweep"):
-        assert ja.run_sweep is ja.sweep.run_sweep
-    with pytest.warns(DeprecationWarning, match="jaxarm.base.TimeLaw"):
-        assert ja.TIME_LAWS == ("quintic", "linear")
+def test_the_flat_names_of_0_1_are_gone():
+    # removed in 0.4.0 (CHANGELOG.md): each lives in its namespace only
+    for name in ("run_sweep", "tune", "make_variants", "TIME_LAWS", "with_overrides",
+                 "christoffel_product", "acceleration", "ik_tolerance"):  # fmt: skip
+        with pytest.raises(AttributeError, match=f"no attribute '{name}'"):
+            getattr(ja, name)
+        assert name not in dir(ja)
+    assert ja.sweep.run_sweep and ja.physics.acceleration and ja.sim.ik_tolerance
     with pytest.raises(AttributeError, match="no attribute 'not_a_name'"):
         ja.not_a_name  # noqa: B018
-
-
-def test_no_moved_name_is_still_exported():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        for name in ja._MOVED:
-            assert name not in ja.__all__
 
 
 def test_importing_jaxarm_changes_nothing_global():

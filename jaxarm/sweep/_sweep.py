@@ -93,7 +93,7 @@ def run_sweep(
         config: the sweep.
         out_dir: output folder (created; resumed if it holds this sweep).
         seed: non-negative integer; the variants are a function of (config, seed).
-        gains: gains tuned for one controller (`jaxarm.load_gains`), used by its runs only.
+        gains: gains tuned for one controller (`jaxarm.tuning.load_gains`), used by its runs only.
         dtype: float dtype (default: JAX's default float).
         max_chunks: stop after computing this many chunks (None: all); the
             results are written only once every run is done.

@@ -113,7 +113,7 @@ def make_variants(
         config: the sweep.
         seed: non-negative integer.
         dtype: float dtype of the runs (default: JAX's default float).
-        gains: gains tuned for one controller (`jaxarm.load_gains`); only that
+        gains: gains tuned for one controller (`jaxarm.tuning.load_gains`); only that
             controller's runs use them.
 
     Returns:
@@ -124,7 +124,8 @@ def make_variants(
     """
     if gains is not None and not isinstance(gains, TunedGains):
         raise ValueError(
-            f"gains must be a TunedGains(controller, gains) (see jaxarm.load_gains), got {gains!r}"
+            "gains must be a TunedGains(controller, gains) (see jaxarm.tuning.load_gains), "
+            f"got {gains!r}"
         )
     dtype = float_dtype(dtype)
     samples = sample_variants(config, seed)
