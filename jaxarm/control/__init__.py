@@ -15,13 +15,13 @@ from ._cases import gains_for as gains_for
 from ._cases import make_gains as make_gains
 from ._cases import paper_case as paper_case
 from ._cases import paper_cases as paper_cases
-from ._cases import stack as stack
-from ._cases import unstack as unstack
 from ._laws import AdaptiveRates as AdaptiveRates
 from ._laws import Surface as Surface
 from ._laws import adaptive_rates as adaptive_rates
 from ._laws import control_torque as control_torque
 from ._laws import surface as surface
+from ._stack import stack as stack
+from ._stack import unstack as unstack
 from ._state import LoopState as LoopState
 from ._wavelet import Wavelet as Wavelet
 from ._wavelet import adaptation as adaptation

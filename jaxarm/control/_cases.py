@@ -364,18 +364,6 @@ def check_gains_reach(tuned: TunedGains | None, numbers) -> None:
         )
 
 
-def stack(trees):
-    """Stacks pytrees of equal structure (cases, arms ...) along a new leading batch axis.
-
-    Raises:
-        ValueError: for no pytree at all (there is nothing to take the structure from).
-    """
-    trees = list(trees)
-    if not trees:
-        raise ValueError("stack needs at least one pytree (a case, an arm ...), got none")
-    return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
-
-
 def _case_shapes(case: Case) -> dict[str, tuple]:
     """Case field -> its shape after any batch axes, n joints and m wavelets as the case's
     own disturbance torque and â(0) have them."""
@@ -408,9 +396,3 @@ def check_case(case: Case) -> None:
         if len(shape) < len(core) or shape[len(shape) - len(core) :] != core:
             raise ValueError(f"Case.{name} must end in shape {core} (after any batch axes), "
                              f"got {shape}")  # fmt: skip
-
-
-def unstack(tree) -> list:
-    """The inverse of `stack`: one pytree per entry of the leading axis."""
-    count = jax.tree.leaves(tree)[0].shape[0]
-    return [jax.tree.map(lambda x, i=i: x[i], tree) for i in range(count)]

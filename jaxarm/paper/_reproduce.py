@@ -30,8 +30,8 @@ from ..control._cases import (
     gains_for,
     paper_case,
     paper_cases,
-    stack,
 )
+from ..control._stack import stack
 from ..io._report import integration_text, markdown_table
 from ..io._store import atomic_write, write_csv, write_text
 from ..physics._arm import paper_arm
