@@ -128,7 +128,7 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
 def test_a_batch_with_progress_compiles_programs_the_persistent_cache_keeps(arm):
     """JAX neither writes nor reads a program with a host callback in its persistent
     cache: the segments' programs must have none (the traced channel's program has)."""
-    from jaxarm.sim._closed_loop import _simulate_batch, closed_loop_segment, closed_loop_start
+    from jaxarm.sim._batch import _simulate_batch, closed_loop_segment, closed_loop_start
 
     config = ja.SimConfig(horizon=10.0, path_duration=1000.0, record=False)
     reference = ja.make_reference(arm, config)

@@ -33,7 +33,8 @@ from ..control._cases import (
 from ..control._stack import stack
 from ..io._store import atomic_write, write_text
 from ..physics._arm import paper_arm
-from ..sim._closed_loop import SimConfig, simulate_batch
+from ..sim._batch import simulate_batch
+from ..sim._closed_loop import SimConfig
 from ..sim._metrics import confirmed, needs_confirmation
 from ..sim._path import make_reference
 from ..sim._progress import Progress

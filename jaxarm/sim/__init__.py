@@ -1,12 +1,12 @@
 """The closed loop: its static settings, the path and reference, RK4, `simulate`, metrics
 and progress."""
 
+from ._batch import simulate_batch as simulate_batch
 from ._closed_loop import PROGRESS_EVERY as PROGRESS_EVERY
 from ._closed_loop import Rollout as Rollout
 from ._closed_loop import initial_state as initial_state
 from ._closed_loop import loop_dynamics as loop_dynamics
 from ._closed_loop import simulate as simulate
-from ._closed_loop import simulate_batch as simulate_batch
 from ._closed_loop import simulate_jit as simulate_jit
 from ._closed_loop import vmap_simulate as vmap_simulate
 from ._config import SimConfig as SimConfig

@@ -44,7 +44,7 @@ from ..io._store import (
     write_chunk,
     write_table_csv,
 )
-from ..sim._closed_loop import simulate_batch
+from ..sim._batch import simulate_batch
 from ..sim._progress import Progress
 from ..variants._config import SweepConfig, config_record
 from ..variants._variants import Variants, make_variants, variant_batch

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..control._cases import Gains
 from ..io._report import markdown_table
-from ..sim._closed_loop import simulate_batch
+from ..sim._batch import simulate_batch
 from ..variants._config import SweepConfig
 from ..variants._scene import Scene
 from ._config import TuneConfig, deployed_config
