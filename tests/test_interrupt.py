@@ -81,6 +81,9 @@ def test_ctrl_c_while_jax_imports_and_mid_compile_means_130(config, tmp_path):
     proc = start(config, tmp_path / "a")
     assert_clean_stop(*stopped(proc, signal.SIGINT, pause=0.5), 130, "interrupted")
     assert not (tmp_path / "a").exists()  # nothing checked yet, nothing made
+    for pause in (1.0, 3.0):  # importing, checking the config or compiling, as it happens
+        proc = start(config, tmp_path / f"at-{pause}")
+        assert_clean_stop(*stopped(proc, signal.SIGINT, pause=pause), 130, "interrupted")
     proc = start(config, tmp_path / "b")
     wait_for(proc, STARTED)
     assert_clean_stop(*stopped(proc, signal.SIGINT, pause=0.5), 130, "interrupted")
