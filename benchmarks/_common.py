@@ -35,13 +35,25 @@ def peak_memory_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def closed_loop_batch(arm, batch: int, config, reference):
+def closed_loop_batch(arm, batch: int, config, reference, timings: dict | None = None):
     """(run, compiled): the closed loop of `batch` variants (case 4 alone at batch 1,
     else cases 1-5 interleaved), plant = controller's model; run() calls the compiled
-    `jit(vmap(simulate))` on its inputs."""
+    `jit(vmap(simulate))` on its inputs, compiled with jaxarm's compiler options as the
+    library's own programs are. `timings`, if given, receives the seconds spent building
+    the batch of cases (`build_s`), tracing and lowering (`lower_s`) and compiling
+    (`compile_s`), apart."""
+    tic = time.perf_counter()
     cases = ja.stack([ja.paper_case(4 if batch == 1 else 1 + k % 5) for k in range(batch)])
-    simulate = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
-    compiled = simulate.lower(arm, cases, reference, config, None, None).compile()
+    jax.block_until_ready(cases)
+    built = time.perf_counter()
+    simulate = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3,
+                       compiler_options=ja.base.compiler_options())  # fmt: skip
+    lowered = simulate.lower(arm, cases, reference, config, None, None)
+    traced = time.perf_counter()
+    compiled = lowered.compile()
+    if timings is not None:
+        timings.update(build_s=built - tic, lower_s=traced - built,
+                       compile_s=time.perf_counter() - traced)  # fmt: skip
     return (lambda: compiled(arm, cases, reference, None, None)), compiled
 
 

@@ -52,9 +52,9 @@ def batch_rows(arm, horizon, batches, plants, integrators) -> list[dict]:
             )  # fmt: skip
             reference = ja.make_reference(arm, config)
             for batch in batches:
-                tic = time.perf_counter()
-                run, _ = closed_loop_batch(arm, batch, config, reference)
-                compile_s = time.perf_counter() - tic
+                timings = {}
+                run, _ = closed_loop_batch(arm, batch, config, reference, timings)
+                compile_s = timings["lower_s"] + timings["compile_s"]
                 best = float("inf")
                 for _ in range(2):
                     tic = time.perf_counter()
@@ -63,6 +63,7 @@ def batch_rows(arm, horizon, batches, plants, integrators) -> list[dict]:
                 evaluations = out.metrics.evaluations / horizon
                 rows.append(dict(
                     integrator=integrator, plant=dynamics, batch=batch, compile_s=compile_s,
+                    build_s=timings["build_s"],
                     run_s=best, variant_steps_per_s=batch * steps / best,
                     us_per_step=best / steps * 1e6,
                     evaluations_max=float(evaluations.max()),
@@ -96,11 +97,13 @@ def measure(horizon=20.0, batches=(1, 5, 256, 1024), plants=("recursive", "autod
         "closed_loop", "The closed loop",
         f"Variant-steps per second of jit(vmap(simulate)) over {horizon:g} s ({steps} RK4 "
         "steps of 0.01 s: the unit under every integrator), cases 1-5 interleaved (case 4 "
-        "alone at batch 1), plant = controller's model, metrics only; XLA compile time, "
-        "the best of two runs, and the loop's evaluations per simulated second (the "
+        "alone at batch 1), plant = controller's model, metrics only; the time to trace, "
+        "lower and compile it under jaxarm's compiler options (building the batch of cases "
+        "apart), the best of two runs, and the loop's evaluations per simulated second (the "
         "batch's most expensive variant and the mean; RK4 at 0.01 s: 400).",
         [("integrator", "integrator", ""), ("plant", "plant", ""), ("batch", "batch", "d"),
-         ("compile_s", "compile (s)", ".1f"), ("run_s", "run (s)", ".2f"),
+         ("compile_s", "compile (s)", ".1f"), ("build_s", "building the batch (s)", ".1f"),
+         ("run_s", "run (s)", ".2f"),
          ("variant_steps_per_s", "variant-steps/s", ",.0f"),
          ("us_per_step", "µs per step", ",.0f"),
          ("evaluations_max", "evaluations/s, max", ",.0f"),
