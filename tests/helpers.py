@@ -55,3 +55,19 @@ class CompileEvents:
 
     def __exit__(self, *exc):
         jax.monitoring.unregister_event_duration_listener(self._listen)
+
+
+# The smallest sweep: one variant of case 4 over 0.1 s; compiling is all its time. Its name,
+# "tiny", comes from the file it is written to (tiny.toml).
+TINY_SWEEP = """
+[sweep]
+controllers = [4]
+variants = 1
+chunk = 1
+
+[sim]
+horizon = 0.1
+
+[params]
+torque_scale = { dist = "uniform", low = 0.9, high = 1.1 }
+"""

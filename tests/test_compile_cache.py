@@ -9,26 +9,14 @@ import sys
 import jax
 import jaxlib
 import pytest
+from helpers import TINY_SWEEP
 
 import jaxarm as ja
 from jaxarm.base._compile import ENV, cache_setting, default_cache_dir
 from jaxarm.cli import build_parser
 
-# The smallest sweep: one variant of case 4 over 0.1 s; compiling is all its time. (A sweep
-# reports progress between chunks, from the host, so its chunk program has no host callback
-# and JAX can cache it; so do reproduce's segments, tests/test_closed_loop.py.)
-SWEEP = """
-[sweep]
-controllers = [4]
-variants = 1
-chunk = 1
-
-[sim]
-horizon = 0.1
-
-[params]
-torque_scale = { dist = "uniform", low = 0.9, high = 1.1 }
-"""
+# A sweep reports progress between chunks, from the host, so its chunk program has no host
+# callback and JAX can cache it (so do reproduce's segments, tests/test_closed_loop.py).
 
 
 def cli(config, out, env):
@@ -40,7 +28,7 @@ def test_a_second_process_loads_what_the_first_compiled(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", ENV)}
     env["XDG_CACHE_HOME"] = str(tmp_path / "xdg")
     config = tmp_path / "tiny.toml"
-    config.write_text(SWEEP)
+    config.write_text(TINY_SWEEP)
     first = cli(config, tmp_path / "first", env)
     assert first.returncode == 0, first.stderr
     compiled = re.findall(r"^(\w+): compiled in ([\d.]+) s$", first.stderr, re.M)

@@ -11,20 +11,8 @@ import sys
 import time
 
 import pytest
+from helpers import TINY_SWEEP
 
-# One variant of case 4 over 0.1 s: compiling is all its time (seconds, under the suite's flags).
-SWEEP = """
-[sweep]
-controllers = [4]
-variants = 1
-chunk = 1
-
-[sim]
-horizon = 0.1
-
-[params]
-torque_scale = { dist = "uniform", low = 0.9, high = 1.1 }
-"""
 STARTED = "sweep tiny: 1 runs"  # the config is checked: the programs compile next
 
 
@@ -66,7 +54,7 @@ def stopped(proc, *signals, pause: float = 0.0):
 @pytest.fixture
 def config(tmp_path):
     path = tmp_path / "tiny.toml"
-    path.write_text(SWEEP)
+    path.write_text(TINY_SWEEP)
     return path
 
 

@@ -65,6 +65,19 @@ def random_states(n: int, seed: int):
             rng.normal(0, 20, (STATES, n)))  # fmt: skip
 
 
+def assert_terms_match_pinocchio(model, data, terms, q, qd, accel=None, tau=None):
+    """M and C q̇ + G (and, given, the forward dynamics) against Pinocchio's at each state."""
+    for i in range(len(q)):
+        mass = pin.crba(model, data, q[i])
+        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
+        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
+        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
+        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
+        if accel is not None:
+            expected = pin.aba(model, data, q[i], qd[i], tau[i])
+            assert relative_error(accel[i], expected) < TOLERANCE, i
+
+
 @pytest.mark.parametrize("robot", [UR5, PANDA], ids=["ur5", "panda"])
 def test_a_urdf_arm_matches_pinocchio_on_the_same_file(robot):
     path, tip = robot
@@ -78,13 +91,7 @@ def test_a_urdf_arm_matches_pinocchio_on_the_same_file(robot):
 
     terms = jax.jit(jax.vmap(lambda q, qd: ja.plant_terms(arm, q, qd)))(q, qd)
     accel = jax.jit(jax.vmap(lambda q, qd, t: ja.forward_dynamics(arm, q, qd, t)))(q, qd, tau)
-    for i in range(STATES):
-        mass = pin.crba(model, data, q[i])
-        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
-        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
-        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
-        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
-        assert relative_error(accel[i], pin.aba(model, data, q[i], qd[i], tau[i])) < TOLERANCE, i
+    assert_terms_match_pinocchio(model, data, terms, q, qd, accel, tau)
     # The end effector is the tip link's frame, as Pinocchio places it.
     poses = jax.jit(jax.vmap(lambda q: ja.forward_kinematics(arm, q)))(q[:10])
     jacobians = jax.jit(jax.vmap(lambda q: ja.geometric_jacobian(arm, q)))(q[:10])
@@ -440,13 +447,8 @@ def test_rigid_side_branches_are_merged_as_pinocchio_merges_them():
     # The camera's cylinder, in the camera's frame, rides on link 1.
     assert arm.cylinder_link == (0,)
     local = np.array([0.01, 0.02, 0.03]) + 0.05 * pin.rpy.rpyToMatrix(0.3, 0, 0)[:, 2]
+    assert_terms_match_pinocchio(model, data, terms, q, qd, accel, tau)
     for i in range(len(q)):
-        mass = pin.crba(model, data, q[i])
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
-        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
-        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
-        assert relative_error(accel[i], pin.aba(model, data, q[i], qd[i], tau[i])) < TOLERANCE, i
         pin.framesForwardKinematics(model, data, q[i])
         end = np.asarray(frames[i, 0]) @ np.append(np.asarray(arm.cylinder_end[0]), 1.0)
         np.testing.assert_allclose(end[:3], data.oMf[camera].act(local), atol=1e-12)
@@ -488,12 +490,7 @@ def test_a_hand_with_locked_fingers_matches_pinocchio_with_them_locked():
     assert arm.num_joints == model.nq == 7
     q, qd, tau = (x[:10] for x in random_states(7, seed=5))
     terms = jax.jit(jax.vmap(lambda q, qd: ja.plant_terms(arm, q, qd)))(q, qd)
-    for i in range(len(q)):
-        mass = pin.crba(model, data, q[i])
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        bias = pin.nonLinearEffects(model, data, q[i], qd[i])
-        assert relative_error(terms.mass[i], mass) < TOLERANCE, i
-        assert relative_error(terms.coriolis[i] + terms.gravity[i], bias) < TOLERANCE, i
+    assert_terms_match_pinocchio(model, data, terms, q, qd)
     pin.framesForwardKinematics(model, data, q[0])
     tcp = data.oMf[model.getFrameId("panda_hand_tcp")].homogeneous
     np.testing.assert_allclose(ja.forward_kinematics(arm, jnp.asarray(q[0])), tcp, atol=1e-12)
