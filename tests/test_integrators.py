@@ -267,9 +267,11 @@ def test_float32_under_the_float64_tolerances_warns_once(monkeypatch):
 
     default = ja.SimConfig(horizon=0.1, integrator="bosh3")
     with pytest.warns(UserWarning, match=r"rtol=1e-06 is below what float32 resolves"):
-        trace(default)
+        trace(default)  # where a user meets it
+    warn = ja.sim._config.warn_unresolvable_tolerances
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        trace(default)  # once
-        trace(ja.SimConfig(horizon=0.1, integrator="bosh3", rtol=1e-5, atol=1e-7))
-        trace(ja.SimConfig(horizon=0.1, integrator="rk4"))
+        warn(default, jnp.float32)  # once
+        warn(ja.SimConfig(horizon=0.1, integrator="bosh3", rtol=1e-5, atol=1e-7), jnp.float32)
+        warn(ja.SimConfig(horizon=0.1, integrator="rk4"), jnp.float32)
+        warn(ja.SimConfig(horizon=0.1, integrator="bosh3"), jnp.float64)

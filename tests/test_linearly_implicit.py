@@ -62,6 +62,9 @@ def test_ros2_damps_a_stiff_mode_that_an_explicit_step_amplifies():
     assert float(jnp.abs(explicit[0])) > 1e6
 
 
+# In the long tier for the suite's time: the gradient through RK4's and the adaptive pairs'
+# steps is checked in the default suite (test_gradient_check.py, test_integrators.py).
+@pytest.mark.long
 def test_the_gradient_through_the_implicit_step_matches_central_differences(arm):
     """The tuning gradient through ROS2's stages, whose solve carries the sat layer's
     slope (so the gains reach the factorisation too), against central differences."""

@@ -13,9 +13,10 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.
 # sliders; a kernel run of it here would repeat that compile.
 # In the long tier (the pre-release run), for the suite's time: the kernel runs of 02 (the
 # paper's cases: tests/test_reproduce.py and `jaxarm reproduce` itself run the same calls),
-# 05 (the worst-case search: tests/test_worst_case.py) and 06 (an arm from URDF:
-# tests/test_your_arm.py runs the same Panda, its sweep config and its tuning).
-LONG = ("02", "05", "06")
+# 03 (a robustness sweep: tests/test_sweep.py), 04 (gain tuning: tests/test_tune.py), 05
+# (the worst-case search: tests/test_worst_case.py) and 06 (an arm from URDF:
+# tests/test_your_arm.py runs the same Panda, its sweep config and its tuning). 01 runs here.
+LONG = ("02", "03", "04", "05", "06")
 KERNEL_RUNS = [
     pytest.param(p, id=p.stem, marks=[pytest.mark.long] if p.stem[:2] in LONG else [])
     for p in NOTEBOOKS

@@ -347,11 +347,13 @@ def test_a_fixed_step_divergence_is_confirmed_at_a_quarter_step(tmp_path):
     variants = ja.variants.make_variants(parse(CONFIRMING), seed=0)
     run = int(np.flatnonzero(~case1)[row])
     records = _worst_records(variants, everything, {4: run})[run]
-    sim = dataclasses.replace(sim, record=True)
-    quarter = ja.simulate_batch(plant, ja.stack([ja.paper_case(4)]),
-                                ja.make_reference(ja.paper_arm(), sim), sim,
-                                model_arm=ja.paper_arm()).records  # fmt: skip
-    np.testing.assert_allclose(records.position, quarter.position[0], rtol=1e-9, atol=1e-12)
+    batch = ja.variants.variant_batch(variants, np.asarray([run]))  # the same run, by hand
+    for step, plotted in ((0.0025, True), (0.01, False)):
+        sim = dataclasses.replace(variants.config.sim, step=step, record=True)
+        reference = variants.config.scene.reference(variants.arm, sim)
+        again = ja.simulate_batch(batch.arm, batch.cases, reference, sim, batch.model_arm)
+        same = np.array_equal(records.position, np.asarray(again.records.position[0]))
+        assert same == plotted, step
 
 
 def test_sharded_over_8_devices_equals_one_device(baseline, sharded):
