@@ -4,6 +4,7 @@ import dataclasses
 import io
 import re
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -128,7 +129,7 @@ def test_progress_reaches_the_callable_without_recompiling(arm):
 def test_a_batch_with_progress_compiles_programs_the_persistent_cache_keeps(arm):
     """JAX neither writes nor reads a program with a host callback in its persistent
     cache: the segments' programs must have none (the traced channel's program has)."""
-    from jaxarm.sim._batch import _simulate_batch, closed_loop_segment, closed_loop_start
+    from jaxarm.sim._batch import closed_loop_segment, closed_loop_start
 
     config = ja.SimConfig(horizon=10.0, path_duration=1000.0, record=False)
     reference = ja.make_reference(arm, config)
@@ -140,7 +141,8 @@ def test_a_batch_with_progress_compiles_programs_the_persistent_cache_keeps(arm)
     ]
     assert not [x for x in lowered if "callback" in x.as_text()]
     with ja.sim.progress_channel(lambda t: None) as channel:
-        traced = _simulate_batch.lower(arm, cases, reference, config, False, None, channel)
+        with_channel = jax.jit(ja.vmap_simulate(batch_arm=False), static_argnums=3)
+        traced = with_channel.lower(arm, cases, reference, config, None, channel)
     assert "callback" in traced.as_text()
 
 

@@ -68,7 +68,7 @@ def words() -> str:
     return WORDS.get(received(), "interrupted")
 
 
-def leave(name: str, code: int | None = None) -> None:
+def leave(code: int | None = None) -> None:
     """Flushes the standard streams and ends the process with `code` (default
     `exit_code()`), past the interpreter's teardown (see the module's docstring)."""
     if not _leaving.acquire(blocking=False):  # another thread is leaving already
@@ -123,4 +123,4 @@ def _force(name: str) -> None:
         sys.stderr.write(f"\n{name}: {words()}\n")
     except (OSError, ValueError):
         pass
-    leave(name)
+    leave()

@@ -103,9 +103,5 @@ def entry() -> None:
     owned = _interrupt.install("jaxarm")
     code = main()
     if owned and _interrupt.received() is not None:
-        _interrupt.leave("jaxarm", code)
+        _interrupt.leave(code)
     sys.exit(code)
-
-
-if __name__ == "__main__":
-    entry()

@@ -130,8 +130,9 @@ def run_cases(
             progress.close()
     out = jax.tree.map(lambda *xs: np.concatenate([np.asarray(x) for x in xs]), *outs)
     runs = [(label, s) for label in labels for s in seed_list]  # the batch's order
-    if config.confirming() is not None:
-        out = _confirm(arm, runs, out, config.confirming(), tuned, dtype, show_progress)
+    finer = config.confirming()
+    if finer is not None:
+        out = _confirm(arm, runs, out, finer, tuned, dtype, show_progress)
     n = len(seed_list)
     pick = lambda tree, rows: jax.tree.map(lambda x: np.asarray(x[rows]), tree)
     return CaseRuns(
@@ -167,8 +168,7 @@ def _confirm(arm, runs, out, finer: SimConfig, tuned, dtype, show_progress: bool
     records = jax.tree.map(np.array, out.records)
     for field, finer_values in zip(records, again.records, strict=True):
         field[flagged] = np.asarray(finer_values)
-    metrics = confirmed(jax.tree.map(np.asarray, out.metrics), flagged,
-                        jax.tree.map(np.asarray, again.metrics))  # fmt: skip
+    metrics = confirmed(out.metrics, flagged, jax.tree.map(np.asarray, again.metrics))
     return out._replace(records=records, metrics=metrics)
 
 

@@ -212,6 +212,7 @@ def integrate_interval(
     alpha = 1.0 / tableau.order - 0.75 * control.beta
     right_of_jump = jnp.nextafter(jump, jnp.asarray(jnp.inf, dtype))
     fsal = tableau.solution is None
+    first_stage = 1 if fsal else 0  # where a step after an accepted or rejected one starts
     if not fsal:
         b = jnp.asarray(np.asarray(tableau.solution, float), dtype)
     if tableau.prior is not None:
@@ -273,7 +274,6 @@ def integrate_interval(
         t, _, sv, _, n, _ = carry
         return ((t < t1) | sv.fresh) & (n < control.max_evaluations)
 
-    first_stage = 1 if fsal else 0  # where a step after an accepted or rejected one starts
     init = (t0, x0, solver, jnp.asarray(first_stage, jnp.int32), jnp.asarray(0, jnp.int32),
             solver.signals)  # fmt: skip
     if bounded:

@@ -14,7 +14,6 @@ from ..base._compile import lazy_jit
 from ..base._dtypes import check_dtypes
 from ..control._cases import Case, check_case
 from ..physics._arm import Arm
-from . import _metrics as _metrics
 from ._closed_loop import (
     PROGRESS_EVERY,
     Rollout,
@@ -46,8 +45,8 @@ def _segment(arm, case, reference, config, model_arm, fs0, carry, first, span: i
 
 
 @lazy_jit(static_argnames=("config", "batch_arm"))
-def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, progress):
-    return vmap_simulate(batch_arm)(arm, cases, reference, config, model_arm, progress)
+def _simulate_batch(arm, cases, reference, config, batch_arm, model_arm):
+    return vmap_simulate(batch_arm)(arm, cases, reference, config, model_arm, None)
 
 
 def _arm_axis(batch_arm: bool):
@@ -153,7 +152,7 @@ def simulate_batch(
         raise ValueError(f"{arm.batch_shape[0]} arms for {batch} cases")
     check_records(config, batch)
     if progress is None:
-        return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm, None)
+        return _simulate_batch(arm, cases, reference, config, batch_arm, model_arm)
     if not callable(progress):
         raise ValueError(f"progress must be callable with the simulated time, got {progress!r}")
     return _simulate_batch_in_segments(arm, cases, reference, config, batch_arm, model_arm,

@@ -13,7 +13,6 @@ import jax.numpy as jnp
 from ..base._enums import Integrator
 from ..control._cases import Case
 from ..control._state import LoopState
-from . import _metrics as _metrics
 from ._adaptive import (
     BOGACKI_SHAMPINE,
     DORMAND_PRINCE,

@@ -1,0 +1,5 @@
+"""`python -m jaxarm.cli ...` runs the command line, as `jaxarm ...` does."""
+
+from . import entry
+
+entry()
