@@ -514,26 +514,37 @@ def _read(root, path):
 def test_every_parameter_reaches_its_target_and_nothing_else(name):
     param = ja.variants.PARAMS[name]
     value = 0.5 if param.domain.high == 1.0 else 0.37  # inside every domain, unlike any default
-    config = parse(f"[sweep]\ncontrollers = [4]\nvariants = 1\n[params]\n{name} = {value}\n")
-    batch = ja.variants.variant_batch(ja.variants.make_variants(config), [0])
+    on_vehicle = param.side == "vehicle"  # a vehicle's parameter needs a [vehicle]
+    table = "[vehicle]\n" if on_vehicle else ""
+    config = parse(f"[sweep]\ncontrollers = [4]\nvariants = 1\n{table}[params]\n{name} = {value}\n")
+    variants = ja.variants.make_variants(config)
+    batch = ja.variants.variant_batch(variants, [0])
     plain = ja.variants.variant_batch(
-        ja.variants.make_variants(parse("[sweep]\ncontrollers = [4]\nvariants = 1\n")), [0]
+        ja.variants.make_variants(parse(f"[sweep]\ncontrollers = [4]\nvariants = 1\n{table}")), [0]
     )
     assert config.plant_varies == (param.side == "plant")
+    assert config.vehicle_varies == on_vehicle
     # a current's parameters need a current to set: the nominal arm has one of speed zero
     nominal = ja.variants._params.in_a_current(ja.paper_arm(), [name])
     base_arm = jax.tree.map(lambda x: np.asarray(x)[None], nominal)
     before = dict(case=plain.cases, arm=base_arm)
     after = dict(case=batch.cases, arm=batch.arm if config.plant_varies else base_arm)
+    if on_vehicle:
+        before["vehicle"] = jax.tree.map(lambda x: np.asarray(x)[None], variants.vehicle)
+        after["vehicle"] = batch.vehicle
     touched = set()
     for target in param.targets:
-        side, path = ("arm", target[4:]) if target.startswith("arm.") else ("case", target)
+        side, _, path = target.partition(".") if target.split(".")[0] in ("arm", "vehicle") else (
+            "case", ".", target
+        )  # fmt: skip
+        if side not in after:
+            continue  # a vehicle's target of a plant parameter, in a study without one
         new, old = _read(after[side], path), _read(before[side], path)
         expected = {"set": np.full_like(old, value), "scale": old * value, "add": old + value}
         np.testing.assert_array_equal(new, expected[param.mode], err_msg=target)
         touched.add((side, path.split("[")[0]))
-    # every other leaf is the paper's
-    for side in ("case", "arm"):
+    # every other leaf is the paper's (and the nominal vehicle's)
+    for side in after:
         flat_new = jax.tree_util.tree_flatten_with_path(after[side])[0]
         flat_old = jax.tree_util.tree_leaves(before[side])
         for (key, new), old in zip(flat_new, flat_old, strict=True):

@@ -37,4 +37,5 @@ class Domain(NamedTuple):
 REAL = Domain()
 POSITIVE = Domain(0.0)
 NON_NEGATIVE = Domain(0.0, low_closed=True)
+FRACTION = Domain(0.0, 1.0, low_closed=True, high_closed=True)  # 0 <= x <= 1
 EXPONENT = Domain(0.0, 1.0, high_closed=True)  # 0 < α < 1, or α = 1 for a linear surface

@@ -42,6 +42,13 @@ class ArmModel(enum.StrEnum):
     VEHICLE_AWARE = "vehicle-aware"  # adds the vehicle's effect on the joints, measured
 
 
+class VehicleHull(enum.StrEnum):
+    """The example hulls a study config names (`jaxarm.vehicle`), each with its thrusters."""
+
+    WORK_CLASS = "work-class"  # heavy_vehicle_for_paper_arm + heavy_vehicle_thrusters
+    BLUEROV2_HEAVY = "bluerov2-heavy"  # bluerov2_heavy + bluerov2_heavy_thrusters
+
+
 class VehicleMotion(enum.StrEnum):
     """Whether the arm's vehicle moves."""
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..control._cases import CASE_NAMES, SAME_CONTROLLER
 from ..sim._metrics import METRIC_COLUMNS
+from ..sim._uvms_metrics import VEHICLE_COLUMNS
 from ..variants._variants import Variants, run_values
 from ._store import write_csv, write_text
 
@@ -51,7 +52,7 @@ def results_table(variants: Variants, metrics: dict[str, np.ndarray]) -> dict[st
     # A run that went NaN has NaN torques; its RMS errors would read 0 (the square
     # roots map NaN to 0), so every metric of it is NaN here.
     blown = ~(np.isfinite(metrics["peak_torque"]) & np.isfinite(metrics["torque_variation"]))
-    for column, field, _ in METRIC_COLUMNS:
+    for column, field, _ in variants.config.metric_columns:
         table[column] = np.where(blown, np.nan, metrics[field])
     table["diverged"] = metrics["diverged"] | blown
     table["integration_limit"] = np.asarray(metrics["integration_limit"], bool)
@@ -76,7 +77,7 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
         mine = table["controller"] == c
         diverged = np.asarray(table["diverged"], bool)[mine]
         limited = np.asarray(table.get("integration_limit", np.zeros_like(mine)), bool)[mine]
-        for column, _, unit in METRIC_COLUMNS:
+        for column, _, unit in columns_of(table):
             x = np.asarray(table[column], float)[mine][~diverged & ~limited]
             x = x[~np.isnan(x)]  # undefined: the metrics after an onset past the horizon
             stats = (
@@ -91,6 +92,11 @@ def summarize(table: dict[str, np.ndarray], controllers) -> list[dict]:
                      median=stats[0], p95=stats[1], worst=stats[2])
             )  # fmt: skip
     return out
+
+
+def columns_of(table: dict) -> tuple:
+    """The metric columns `table` has: every study's, and a vehicle's when it has them."""
+    return METRIC_COLUMNS + tuple(c for c in VEHICLE_COLUMNS if c[0] in table)
 
 
 def worst_runs(table: dict, controllers) -> dict[int, int]:
@@ -130,6 +136,8 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
         f"{_limit(sim)} (the integrator's failure, not the system's). Varied: {varied}.",
         "Statistics are over the runs that did neither; those are only counted.",
     ]
+    if config.scene.vehicle is not None:
+        lines.append(vehicle_text(config.scene.vehicle))
     if variants.gains is not None:
         tuned = [c for c in config.controllers if c in SAME_CONTROLLER[variants.gains.controller]]
         lines.append(
@@ -151,6 +159,19 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
              for r in rows),
         )  # fmt: skip
     return write_text(path, "\n".join(lines) + "\n")
+
+
+def vehicle_text(vehicle) -> str:
+    """What the arm rides on, in words (a `VehicleScene`)."""
+    keeping = "keeping station" if vehicle.station_keeping else "its thrusters idle"
+    motion = "held ideally still" if vehicle.motion == "held" else f"free, {keeping}"
+    trim = ", trimmed for the arm" if vehicle.trim else ""
+    return (
+        f"The arm rides on the {vehicle.hull} vehicle{trim} ({motion}; the arm's controller's "
+        f"model: {vehicle.arm_model}); the errors are the tool's, in the world. Vehicle "
+        "columns: the tool error's largest value, the vehicle's largest offset from its "
+        "start and tilt from level, the fraction of records whose thrust allocation saturated."
+    )
 
 
 def _confirmed(sim) -> str:

@@ -158,7 +158,7 @@ def _check_chunk(path: str, data, identity: str, runs: int) -> str | None:
         return f"its rows have shape {rows.shape} and dtype {rows.dtype}"
     if rows.min() < 0 or rows.max() >= runs or len(np.unique(rows)) != len(rows):
         return f"its rows are out of range 0..{runs - 1} or repeated"
-    for field in Metrics._fields:
+    for field in Metrics._fields:  # every study's (a vehicle's has more)
         if data[field].shape != rows.shape:
             return f"its {field} has shape {data[field].shape} for {len(rows)} rows"
     return None
@@ -275,10 +275,11 @@ def plan(done: np.ndarray, chunk: int) -> list[np.ndarray]:
     return out
 
 
-def write_chunk(chunk_dir: str, rows: np.ndarray, metrics: Metrics, identity: str) -> str:
-    """The runs' metrics as chunks/runs-FIRST-LAST.npz, tagged with the sweep id."""
+def write_chunk(chunk_dir: str, rows: np.ndarray, metrics, identity: str) -> str:
+    """The runs' metrics (`Metrics`, or any NamedTuple of (runs,) arrays: `UvmsMetrics`)
+    as chunks/runs-FIRST-LAST.npz, tagged with the sweep id."""
     path = os.path.join(chunk_dir, f"runs-{rows[0]:08d}-{rows[-1]:08d}.npz")
-    arrays = {field: np.asarray(getattr(metrics, field)) for field in Metrics._fields}
+    arrays = {field: np.asarray(getattr(metrics, field)) for field in metrics._fields}
     return write_npz(path, rows=rows, sweep_id=identity, **arrays)
 
 
@@ -301,15 +302,16 @@ def _owners(chunk_dir: str, runs: int) -> tuple[np.ndarray, list[str]]:
     return owner, files
 
 
-def load_chunks(chunk_dir: str, runs: int) -> dict[str, np.ndarray]:
-    """Metrics field -> (runs,) array, from the chunk files (each run exactly once)."""
+def load_chunks(chunk_dir: str, runs: int, fields=Metrics._fields) -> dict[str, np.ndarray]:
+    """Metrics field -> (runs,) array of each of `fields`, from the chunk files (each run
+    exactly once)."""
     owner, files = _owners(chunk_dir, runs)
     if (owner < 0).any():
         raise ValueError(f"{int((owner < 0).sum())} runs are missing from {chunk_dir}")
-    out = {f: np.zeros(runs, bool if f in FLAGS else np.float64) for f in Metrics._fields}
+    out = {f: np.zeros(runs, bool if f in FLAGS else np.float64) for f in fields}
     for path in files:
         with np.load(path) as data:
-            for field in Metrics._fields:
+            for field in fields:
                 out[field][data["rows"]] = data[field]
     return out
 

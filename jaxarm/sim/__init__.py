@@ -32,13 +32,15 @@ from ._segments import Path as Path
 from ._segments import make_path as make_path
 from ._segments import paper_path as paper_path
 from ._uvms_loop import UvmsConfig as UvmsConfig
-from ._uvms_loop import UvmsMetrics as UvmsMetrics
-from ._uvms_loop import UvmsRecords as UvmsRecords
 from ._uvms_loop import UvmsRollout as UvmsRollout
 from ._uvms_loop import UvmsState as UvmsState
 from ._uvms_loop import simulate_uvms as simulate_uvms
 from ._uvms_loop import simulate_uvms_batch as simulate_uvms_batch
 from ._uvms_loop import uvms_field as uvms_field
+from ._uvms_loop import vmap_simulate_uvms as vmap_simulate_uvms
+from ._uvms_metrics import VEHICLE_COLUMNS as VEHICLE_COLUMNS
+from ._uvms_metrics import UvmsMetrics as UvmsMetrics
+from ._uvms_metrics import UvmsRecords as UvmsRecords
 from ._uvms_setup import station_gains_for as station_gains_for
 from ._uvms_setup import trimmed_vehicle as trimmed_vehicle
 from ._vehicle_config import StationConfig as StationConfig
@@ -76,6 +78,7 @@ __all__ = [
     "UvmsRecords",
     "UvmsRollout",
     "UvmsState",
+    "VEHICLE_COLUMNS",
     "VehicleLoopState",
     "check_reach",
     "desired_at",
@@ -103,4 +106,5 @@ __all__ = [
     "trimmed_vehicle",
     "uvms_field",
     "vmap_simulate",
+    "vmap_simulate_uvms",
 ]

@@ -251,7 +251,7 @@ def confirmed(metrics: Metrics, flagged: np.ndarray, again: Metrics) -> Metrics:
     """
     diverged_again = np.asarray(again.diverged, bool)
     out = {}
-    for field in Metrics._fields:
+    for field in type(metrics)._fields:  # `Metrics`, or a vehicle's `UvmsMetrics`
         value = np.array(getattr(metrics, field))
         redone = np.asarray(getattr(again, field))
         if field == "evaluations":
@@ -263,4 +263,4 @@ def confirmed(metrics: Metrics, flagged: np.ndarray, again: Metrics) -> Metrics:
         else:
             value[flagged] = redone
         out[field] = value
-    return Metrics(**out)
+    return type(metrics)(**out)

@@ -105,7 +105,7 @@ def fixed_step_rows(reference: Reference, config: SimConfig):
 
 
 def _fixed_step(solver: FixedStepSolver, loop, case: Case, reference: Reference,
-                config: SimConfig, state0):  # fmt: skip
+                config: SimConfig, state0, accelerations=None):  # fmt: skip
     """A fixed-step solver at `config.step`: (advance, the outer scan's rows, its carry).
 
     Each row holds the step inputs of one record interval's steps, (start, middle, end),
@@ -119,6 +119,7 @@ def _fixed_step(solver: FixedStepSolver, loop, case: Case, reference: Reference,
     sub = config.substeps
     per_step = solver.evaluations
     stages, steps = fixed_step_rows(reference, config)
+    probe = _accelerations if accelerations is None else accelerations
 
     def advance(state, row, carry):
         u, step = row
@@ -134,7 +135,7 @@ def _fixed_step(solver: FixedStepSolver, loop, case: Case, reference: Reference,
 
         def one(carry, u_j):
             x, streak, longest = carry
-            x, signals, z = solver.watched_step(loop, x, step, u_j, _accelerations)
+            x, signals, z = solver.watched_step(loop, x, step, u_j, probe)
             streak = jnp.where(z > solver.stability_bound, streak + 1, 0 * streak)
             return (x, streak, jnp.maximum(longest, streak)), signals
 
@@ -163,7 +164,8 @@ def _fixed_step(solver: FixedStepSolver, loop, case: Case, reference: Reference,
     if config.control_period is not None:
         return advance_sampled, (stages, steps), ()
     if config.watches_stability:
-        return advance_watched, (stages, steps), jax.lax.stop_gradient(0 * state0.q[0])
+        zero = 0 * jax.tree.leaves(state0)[0][0]  # the joints' first angle's: batched like it
+        return advance_watched, (stages, steps), jax.lax.stop_gradient(zero)
     return advance, (stages, steps), ()
 
 
@@ -229,10 +231,14 @@ def _adaptive(pair: EmbeddedPair, loop, case: Case, reference: Reference, config
     return (advance_sampled if sampled else advance), (index, t_end), solver0
 
 
-def advancer(loop, case: Case, reference: Reference, config: SimConfig, state0):
+def advancer(loop, case: Case, reference: Reference, config: SimConfig, state0,
+             accelerations=None):  # fmt: skip
     """How the closed loop advances from one record to the next under `config.solver`:
     (advance, the outer scan's rows, the solver's initial carry), with advance(state,
-    row, carry) -> (next state, the signals at the record, carry, (evaluations, limit))."""
+    row, carry) -> (next state, the signals at the record, carry, (evaluations, limit)).
+    `accelerations`: a derivative's joint accelerations, where a fixed step's stability
+    watch looks (default: a `LoopState`'s q̈)."""
     solver = config.solver
-    drive = _adaptive if solver.adaptive else _fixed_step
-    return drive(solver, loop, case, reference, config, state0)
+    if solver.adaptive:
+        return _adaptive(solver, loop, case, reference, config, state0)
+    return _fixed_step(solver, loop, case, reference, config, state0, accelerations)

@@ -60,15 +60,22 @@ from ..vehicle import (
     uvms_acceleration,
     uvms_terms,
 )
+from . import _metrics
 from ._closed_loop import _start, check_joint_counts
 from ._config import SimConfig
 from ._path import Reference, check_reference_for
-from ._stepping import Instant, fixed_step_rows
+from ._stepping import Instant, advancer
+from ._uvms_metrics import (
+    UvmsMetrics,
+    UvmsRecords,
+    uvms_metrics,
+    vehicle_accumulate,
+    vehicle_start,
+)
 from ._vehicle_loop import manifold_update, tangent_rate
-from .solvers import RK4, VectorField
+from .solvers import VectorField
 
 _PID = StationKeepingPID()
-_SOLVER = RK4()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,41 +139,20 @@ class UvmsState(NamedTuple):
 
 class UvmsSignals(NamedTuple):
     """What one evaluation reports: the arm's torque (n), the tool's world position (3),
-    the vehicle's commanded wrench (6) and whether its allocation saturated ()."""
+    the vehicle's commanded wrench (6), whether its allocation saturated (), and F_ext at
+    t itself (3, world)."""
 
     tau: jax.Array
     tool: jax.Array
     wrench: jax.Array
     saturated: jax.Array
-
-
-class UvmsRecords(NamedTuple):
-    """Per record instant: time, tool (3, world), desired (3), vehicle position (3),
-    quaternion (4), thrust (k), the arm's torque (n)."""
-
-    time: jax.Array
-    tool: jax.Array
-    desired: jax.Array
-    vehicle_position: jax.Array
-    quaternion: jax.Array
-    thrust: jax.Array
-    tau: jax.Array
-
-
-class UvmsMetrics(NamedTuple):
-    """A run's figures over its record instants: the tool's world error (RMS and largest,
-    m), the vehicle's largest distance from its start (m), the fraction of records whose
-    allocation saturated, and divergence (non-finite, or the tool error past
-    `SimConfig.divergence_bound`)."""
-
-    tool_error_rms: jax.Array
-    tool_error_max: jax.Array
-    vehicle_offset_max: jax.Array
-    saturation_fraction: jax.Array
-    diverged: jax.Array
+    f_ext: jax.Array
 
 
 class UvmsRollout(NamedTuple):
+    """Result of `simulate_uvms`: records (None when `config.sim.record` is False) and
+    metrics."""
+
     records: UvmsRecords | None
     metrics: UvmsMetrics
 
@@ -179,14 +165,16 @@ def _world(state: UvmsState, vehicle: Vehicle, frame0_point: jax.Array) -> jax.A
 
 def uvms_field(
     arm: Arm, vehicle: Vehicle, case: Case, gains: PIDGains, start: Pose, fs0,
-    config: UvmsConfig,
+    config: UvmsConfig, model_arm: Arm | None = None,
 ) -> VectorField:  # fmt: skip
     """The loop's `VectorField` on `Instant` inputs: derivative(u, x) -> (ẋ, UvmsSignals),
-    the attitude moving on the sphere (`manifold_update`)."""
+    the attitude moving on the sphere (`manifold_update`). `model_arm`: the arm the arm
+    controller's model is built on (default: the plant's own, in still water)."""
     sim = config.sim
     arm_controller = SlidingModeArm(sim.active_smoothing)
     params = ArmParams(case, fs0)
     fixed_base = plant_for(sim.dynamics)(arm)
+    believed_base = fixed_base if model_arm is None else plant_for(sim.dynamics)(model_arm)
     held = config.vehicle_motion is VehicleMotion.HELD
     aware = config.arm_model is ArmModel.VEHICLE_AWARE
 
@@ -200,11 +188,12 @@ def uvms_field(
         def model(qd_r, t):
             """What the arm's controller believes at the measured joints (its frame-0
             kinematics, the position and Jacobian, are the plant's own)."""
-            fixed = fixed_base(x.joints, x.joint_rates, qd_r, t)
+            fixed = believed_base(x.joints, x.joint_rates, qd_r, t)
             believed = fixed.still_water()
             if aware:  # the vehicle's effect on the joints, at the measured state
-                alone = fixed.coriolis + fixed.gravity + fixed.buoyancy + fixed.drag
-                effect = terms.bias[6:] - alone - fixed.added_mass_velocity
+                own = fixed if model_arm is None else fixed_base(x.joints, x.joint_rates, qd_r, t)
+                alone = own.coriolis + own.gravity + own.buoyancy + own.drag
+                effect = terms.bias[6:] - alone - own.added_mass_velocity
                 reference_term = believed.coriolis_reference + effect
                 believed = believed._replace(coriolis_reference=reference_term)
             return believed
@@ -230,7 +219,7 @@ def uvms_field(
         layout = vehicle.thrusters
         allocation = allocate(layout, wrench)
         thrust_dot = thrust_rate(allocation.thrust, x.thrust, layout.time_constant,
-                                 layout.dead_band)  # fmt: skip
+                                 layout.dead_band, layout.efficiency)  # fmt: skip
         drive = tau - tau_d + on_joints
         if held:  # the vehicle ideally still: its rows constrained, the joints' block alone
             wrench_on = terms.bias[6:]
@@ -250,7 +239,8 @@ def uvms_field(
                                twist_dot, thrust_dot, arm_step.rates, station_rates,
                                jnp.zeros_like(x.attitude_step))  # fmt: skip
         tool = _world(x, vehicle, fixed.position)
-        return derivative, UvmsSignals(tau, tool, wrench, allocation.any_saturated)
+        f_now = f_ext if u.right is None else case.disturbance.at(t)[1]
+        return derivative, UvmsSignals(tau, tool, wrench, allocation.any_saturated, f_now)
 
     return VectorField(derivative, update=manifold_update)
 
@@ -262,10 +252,12 @@ def simulate_uvms(
     reference: Reference,
     gains: PIDGains,
     config: UvmsConfig,
+    model_arm: Arm | None = None,
 ) -> UvmsRollout:
     """One run of the arm on its vehicle over `config.sim.horizon`, from rest at the
-    vehicle's identity pose (frame 0 at the mount), RK4 at `config.sim.step`. Pure and
-    traceable: jit it, vmap it over cases, vehicles or gains, differentiate it.
+    vehicle's identity pose (frame 0 at the mount), RK4 at `config.sim.step` with its
+    stability watch (`SimConfig.stability_streak`, on the joints' accelerations). Pure
+    and traceable: jit it, vmap it over cases, vehicles or gains, differentiate it.
 
     Args:
         arm: the plant's arm (its water is the system's: the hull must share it).
@@ -274,6 +266,9 @@ def simulate_uvms(
         reference: from `make_reference(arm, config.sim)`.
         gains: the station-keeping PID's (`station_gains_for(arm, vehicle)`).
         config: `UvmsConfig`.
+        model_arm: the arm the arm controller's model is built on (default: the plant's
+            own, in still water), as `simulate` takes it; it must share the plant's
+            kinematics (its frame-0 tool position and Jacobian are the model pass's).
     """
     sim = config.sim
     dtype = arm.dtype
@@ -286,43 +281,66 @@ def simulate_uvms(
         _PID.init(gains, VehicleMeasurement(start.position, start.quaternion, twist0), start),
         jnp.zeros(3, dtype),
     )  # fmt: skip
-    field = uvms_field(arm, vehicle, case, gains, start, fs0, config)
-    sub = sim.substeps
-    stages, steps = fixed_step_rows(reference, sim)
+    field = uvms_field(arm, vehicle, case, gains, start, fs0, config, model_arm)
+    advance, rows, solver0 = advancer(field, case, reference, sim, x0,
+                                      accelerations=lambda d: d.joint_rates)  # fmt: skip
+    onset = case.disturbance.onset
 
     @jax.checkpoint
     def record(carry, row):
-        x, k = carry
-        u, h = row
-        x_next, signals = jax.lax.scan(lambda y, u_j: _SOLVER.step(field, y, h, u_j), x, u)
-        first = jax.tree.map(lambda a: a[0], signals)
+        x, acc, on_vehicle, k, solver = carry
+        x_next, signals, solver, effort = advance(x, row, solver)
         desired = vehicle.mount_offset + vehicle.mount_rotation @ reference.position[k]
-        out = UvmsRecords(reference.time[k], first.tool, desired, x.position,
-                          x.quaternion, x.thrust, first.tau)  # fmt: skip
-        return (x_next, k + 2 * sub), (out, first.saturated)
-
-    with jax.named_scope("uvms_scan"):
-        _, (records, saturated) = jax.lax.scan(
-            record, (x0, jnp.zeros((), jnp.int32)), (stages, steps)
+        error = signals.tool - desired
+        f_hat = x.arm_controller.force
+        acc = _metrics.accumulate(
+            acc,
+            sim.active_smoothing,
+            sim.settle_tolerance,
+            onset,
+            reference.time[k],
+            error,
+            signals.f_ext - f_hat,
+            signals.tau,
         )
-    error = jnp.linalg.norm(records.tool - records.desired, axis=-1)
-    offset = jnp.linalg.norm(records.vehicle_position, axis=-1)
-    finite = jnp.all(jnp.isfinite(error)) & jnp.all(jnp.isfinite(offset))
-    metrics = UvmsMetrics(
-        tool_error_rms=jnp.sqrt(jnp.mean(error * error)),
-        tool_error_max=jnp.max(error),
-        vehicle_offset_max=jnp.max(offset),
-        saturation_fraction=jnp.mean(saturated.astype(dtype)),
-        diverged=~finite | ~(jnp.max(error) <= sim.divergence_bound),
-    )
+        acc = _metrics.count_steps(acc, *effort)
+        on_vehicle = vehicle_accumulate(on_vehicle, x.position, x.quaternion, signals.saturated)
+        out = None
+        if sim.record:
+            out = UvmsRecords(reference.time[k], signals.tool, desired, x.position, x.quaternion,
+                              x.thrust, signals.tau, signals.f_ext, f_hat)  # fmt: skip
+        return (x_next, acc, on_vehicle, k + 2 * sim.substeps, solver), out
+
+    zero = zeros_like_carry(arm_state0.q[0])
+    carry0 = (x0, _metrics.start(zero, arm.num_joints), vehicle_start(zero),
+              jnp.zeros((), jnp.int32), solver0)  # fmt: skip
+    with jax.named_scope("uvms_scan"):
+        (last, acc, on_vehicle, _, _), records = jax.lax.scan(record, carry0, rows)
+    acc = _metrics.watch_speed(acc, last.joint_rates)
+    r = sim.num_records
+    arm_metrics = _metrics.finish(acc, sim.divergence_bound, onset, r + 1, sim.speed_bound,
+                                  reference.time[2 * sim.substeps * r])  # fmt: skip
+    metrics = uvms_metrics(arm_metrics, acc.max_error, on_vehicle, r + 1)
     return UvmsRollout(records if sim.record else None, metrics)
 
 
 @lazy_jit(static_argnames=("config", "batch_arm", "batch_vehicle"))
-def _uvms_batch(arm, vehicle, cases, reference, gains, config, batch_arm, batch_vehicle):
+def _uvms_batch(arm, vehicle, cases, reference, gains, config, batch_arm, batch_vehicle,
+                model_arm=None):  # fmt: skip
+    return vmap_simulate_uvms(batch_arm, batch_vehicle)(
+        arm, vehicle, cases, reference, gains, config, model_arm
+    )
+
+
+def vmap_simulate_uvms(batch_arm: bool, batch_vehicle: bool, batch_gains: bool | None = None):
+    """`simulate_uvms` vmapped over the cases, the plants when `batch_arm`, the vehicles
+    when `batch_vehicle` and their gains when `batch_gains` (default: with the vehicles);
+    the reference, config and controller's arm shared. The one place its batch axes are
+    written."""
+    batch_gains = batch_vehicle if batch_gains is None else batch_gains
     axes = (0 if batch_arm else None, 0 if batch_vehicle else None, 0, None,
-            0 if batch_vehicle else None, None)  # fmt: skip
-    return jax.vmap(simulate_uvms, in_axes=axes)(arm, vehicle, cases, reference, gains, config)
+            0 if batch_gains else None, None, None)  # fmt: skip
+    return jax.vmap(simulate_uvms, in_axes=axes)
 
 
 def simulate_uvms_batch(
@@ -332,6 +350,7 @@ def simulate_uvms_batch(
     reference: Reference,
     gains: PIDGains,
     config: UvmsConfig,
+    model_arm: Arm | None = None,
 ) -> UvmsRollout:
     """`simulate_uvms` for a batch of cases (`jaxarm.stack`), checked here first, jitted
     and vmapped; the reference shared. A Monte-Carlo over the plant and the vehicle: a
@@ -347,9 +366,10 @@ def simulate_uvms_batch(
         raise ValueError(
             f"vehicle must be a jaxarm.vehicle.Vehicle (make_vehicle), got {type(vehicle).__name__}"
         )
-    check_dtypes(arm=arm, cases=cases, reference=reference, vehicle=vehicle, gains=gains)
+    check_dtypes(arm=arm, cases=cases, reference=reference, vehicle=vehicle, gains=gains,
+                 model_arm=model_arm)  # fmt: skip
     check_case(cases)
-    check_joint_counts(arm, cases, reference, None)
+    check_joint_counts(arm, cases, reference, model_arm)
     if vehicle.thrusters is None:
         raise ValueError("simulate_uvms_batch needs a vehicle with thrusters (make_vehicle)")
     check_reference_for(reference, config.sim)
@@ -368,4 +388,5 @@ def simulate_uvms_batch(
         raise ValueError("a batch of gains needs a batch of vehicles beside it")
     if len(set(sizes.values())) > 1:
         raise ValueError(f"batch sizes differ: {sizes}")
-    return _uvms_batch(arm, vehicle, cases, reference, gains, config, batch_arm, batch_vehicle)
+    return _uvms_batch(arm, vehicle, cases, reference, gains, config, batch_arm, batch_vehicle,
+                       model_arm)  # fmt: skip

@@ -149,7 +149,7 @@ def station_keeping_field(
         wrench = controller.output(gains, x.controller, measurement, target, t)
         allocation = allocate(layout, wrench)
         thrust_dot = thrust_rate(allocation.thrust, x.thrust, layout.time_constant,
-                                 layout.dead_band)  # fmt: skip
+                                 layout.dead_band, layout.efficiency)  # fmt: skip
         tau = thruster_wrench(layout, x.thrust)
         nu_dot = hull_acceleration(hull, x.quaternion, x.twist, tau, current)
         position_dot = rotation_from_quaternion(x.quaternion) @ x.twist[:3]

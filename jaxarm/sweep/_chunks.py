@@ -1,8 +1,10 @@
-"""The sharded chunk runner: some runs of a sweep as one jit(shard_map(vmap(simulate))).
+"""The sharded chunk runner: some runs of a sweep as one jit(shard_map(vmap(simulate))),
+or of `simulate_uvms` when the arm rides on a vehicle.
 
 A chunk is padded to a fixed size (so one compile serves every chunk) and to a
 multiple of the device count, then split over a 1-D mesh of the devices; the
-reference (and the controller's nominal arm) are replicated.
+reference (and the controller's nominal arm, the nominal vehicle and the station
+keeper's gains) are replicated.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from ..base._compile import compiler_options
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._metrics import Metrics, confirmed, needs_confirmation
 from ..sim._path import Reference
+from ..sim._uvms_loop import UvmsConfig, vmap_simulate_uvms
 from ..variants._variants import Variants, variant_batch
 from ._distributed import gather
 
@@ -25,18 +28,28 @@ AXIS = "variants"  # the mesh axis the runs are sharded over
 
 
 @functools.lru_cache(maxsize=16)
-def _runner(sim: SimConfig, plant_varies: bool, devices: tuple, options: tuple):
-    """jit(shard_map(vmap(simulate))) over a 1-D mesh of `devices`, and the mesh."""
+def _runner(sim: SimConfig, plant_varies: bool, devices: tuple, options: tuple,
+            vehicle_loop: UvmsConfig | None = None, vehicle_varies: bool = False):  # fmt: skip
+    """jit(shard_map(vmap(simulate))) over a 1-D mesh of `devices`, and the mesh; with a
+    `vehicle_loop`, of `simulate_uvms`, its arguments (arm, cases, reference, vehicle,
+    station gains[, model arm])."""
     mesh = Mesh(np.asarray(devices, dtype=object), (AXIS,))
 
-    def local(arm, cases, reference, *model):
+    def local(arm, cases, reference, *extra):
         with jax.named_scope("sweep_chunk"):
-            model_arm = model[0] if model else None
-            run = vmap_simulate(plant_varies)
-            return run(arm, cases, reference, sim, model_arm, None).metrics
+            if vehicle_loop is None:
+                model_arm = extra[0] if extra else None
+                run = vmap_simulate(plant_varies)
+                return run(arm, cases, reference, sim, model_arm, None).metrics
+            vehicle, gains, *model = extra
+            run = vmap_simulate_uvms(plant_varies, vehicle_varies, batch_gains=False)
+            return run(arm, vehicle, cases, reference, gains, vehicle_loop,
+                       model[0] if model else None).metrics  # fmt: skip
 
     runs, shared = PartitionSpec(AXIS), PartitionSpec()
     in_specs = (runs if plant_varies else shared, runs, shared)
+    if vehicle_loop is not None:
+        in_specs += (runs if vehicle_varies else shared, shared)
     in_specs += (shared,) if plant_varies else ()
     # check_vma=False: no collectives inside, and the replicated reference seeds scan carries
     sharded = jax.shard_map(local, mesh=mesh, in_specs=in_specs, out_specs=runs, check_vma=False)
@@ -94,15 +107,22 @@ def prepare_chunk(
     devices = tuple(jax.devices() if devices is None else devices)
     padded = -(-max(n, size or n) // len(devices)) * len(devices)  # repeats of the last run
     batch = variant_batch(variants, np.concatenate([rows, np.full(padded - n, rows[-1])]))
-    plant_varies = variants.config.plant_varies
+    config = variants.config
+    plant_varies = config.plant_varies
     options = tuple(sorted((compiler_options or {}).items()))
-    fn, mesh = _runner(variants.config.sim, plant_varies, devices, options)
+    on_vehicle = config.scene.vehicle
+    vehicle_loop = None if on_vehicle is None else on_vehicle.loop_config(config.sim)
+    fn, mesh = _runner(config.sim, plant_varies, devices, options, vehicle_loop,
+                       config.vehicle_varies)  # fmt: skip
     split, whole = NamedSharding(mesh, PartitionSpec(AXIS)), NamedSharding(mesh, PartitionSpec())
     args = [
         _place(batch.arm, split if plant_varies else whole),
         _place(batch.cases, split),
         _place(reference, whole),
     ]
+    if vehicle_loop is not None:
+        args.append(_place(batch.vehicle, split if config.vehicle_varies else whole))
+        args.append(_place(variants.station_gains, whole))
     if plant_varies:
         args.append(_place(batch.model_arm, whole))
     return PreparedChunk(fn, tuple(args), n)

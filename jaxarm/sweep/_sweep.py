@@ -46,6 +46,7 @@ from ..io._store import (
 )
 from ..sim._batch import simulate_batch
 from ..sim._progress import Progress
+from ..sim._uvms_loop import simulate_uvms_batch
 from ..variants._config import SweepConfig, config_record
 from ..variants._variants import Variants, make_variants, variant_batch
 from ._chunks import DivergenceCheck, run_chunk
@@ -188,7 +189,8 @@ def _finish(variants, chunk_dir, out_dir, computed, plots, held) -> SweepResult:
     config = variants.config
     if held < config.runs:
         return SweepResult(False, computed, None, None, [])
-    table = results_table(variants, load_chunks(chunk_dir, config.runs))
+    metrics = load_chunks(chunk_dir, config.runs, config.metrics_type._fields)
+    table = results_table(variants, metrics)
     summary = summarize(table, config.controllers)
     paths = [
         write_table_csv(os.path.join(out_dir, "variants.csv"), table),
@@ -236,8 +238,15 @@ def _worst_records(variants: Variants, table: dict, worst: dict[int, int]) -> di
     for settings, rows in groups.items():
         batch = variant_batch(variants, np.asarray(rows))
         settings = dataclasses.replace(settings, record=True)
-        reference = variants.config.scene.reference(variants.arm, settings)
-        records = simulate_batch(batch.arm, batch.cases, reference, settings, batch.model_arm)
+        scene = variants.config.scene
+        reference = scene.reference(variants.arm, settings)
+        if scene.vehicle is None:
+            records = simulate_batch(batch.arm, batch.cases, reference, settings, batch.model_arm)
+        else:
+            records = simulate_uvms_batch(
+                batch.arm, batch.vehicle, batch.cases, reference, variants.station_gains,
+                scene.vehicle.loop_config(settings), batch.model_arm,
+            )  # fmt: skip
         for i, row in enumerate(rows):
             out[row] = jax.tree.map(lambda x, i=i: np.asarray(x[i]), records.records)
     return out

@@ -28,6 +28,8 @@ from ..base._files import read_toml
 from ..control._cases import CASE_NAMES, DEFINING_GAINS, paper_case
 from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
+from ..sim._metrics import METRIC_COLUMNS, Metrics
+from ..sim._uvms_metrics import VEHICLE_COLUMNS, UvmsMetrics
 from ._distributions import KINDS, Distribution, grid_size
 from ._params import PARAMS
 from ._scene import Scene, parse_scene
@@ -36,6 +38,7 @@ from ._validate import is_number as _is_number
 from ._validate import number as _number
 from ._validate import positive_int as _positive_int
 from ._validate import unknown as _unknown
+from ._vehicle_scene import parse_vehicle
 
 SWEEP_KEYS = ("name", "controllers", "variants", "chunk", "plots")
 SIM_KEYS = (
@@ -92,6 +95,25 @@ class SweepConfig(NamedTuple):
     def plant_varies(self) -> bool:
         """Whether any plant-side parameter is given (then plant and model arms differ)."""
         return any(PARAMS[name].side == "plant" for name in self.params)
+
+    @property
+    def metrics_type(self) -> type:
+        """What each run reports: `Metrics`, or `UvmsMetrics` on a vehicle."""
+        return Metrics if self.scene.vehicle is None else UvmsMetrics
+
+    @property
+    def metric_columns(self) -> tuple:
+        """The (column, field, unit) of the tables: `METRIC_COLUMNS`, and on a vehicle its
+        `VEHICLE_COLUMNS` too."""
+        return METRIC_COLUMNS + (() if self.scene.vehicle is None else VEHICLE_COLUMNS)
+
+    @property
+    def vehicle_varies(self) -> bool:
+        """Whether the study has a vehicle and a parameter sets any of its fields (then
+        every run has a vehicle of its own)."""
+        return self.scene.vehicle is not None and any(
+            target.startswith("vehicle.") for name in self.params for target in PARAMS[name].targets
+        )
 
 
 def parse_distribution(
@@ -168,6 +190,31 @@ def check_no_redefinition(where: str, name: str, controllers) -> None:
                 )
 
 
+def check_vehicle_params(params: dict[str, Distribution], vehicle) -> None:
+    """Refuses a vehicle parameter in a study without a `[vehicle]`, and a thruster's
+    parameter beyond the vehicle's thrusters, naming the parameter."""
+    for name in params:
+        if PARAMS[name].side != "vehicle":
+            continue
+        if vehicle is None:
+            raise ValueError(
+                f"params.{name} varies the arm's vehicle, but the config has no [vehicle] "
+                "table (the arm is on a fixed base)"
+            )
+        count = vehicle.thruster_count
+        index = thruster_index(name)
+        if index is not None and index >= count:
+            raise ValueError(f"params.{name}: the vehicle has {count} thrusters")
+
+
+def thruster_index(name: str) -> int | None:
+    """thruster3_efficiency -> 2; None for any other parameter."""
+    target = PARAMS[name].targets[0]
+    if target.startswith("vehicle.thrusters.") and target.endswith("]"):
+        return int(target.rsplit("[", 1)[1][:-1])
+    return None
+
+
 def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     """Checks a sweep definition given as a dict (the parsed TOML).
 
@@ -181,7 +228,7 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
     Raises:
         ValueError: naming the first unknown key, bad distribution or impossible value.
     """
-    _unknown("", data, ("sweep", "sim", "params", "arm", "path"))
+    _unknown("", data, ("sweep", "sim", "params", "arm", "path", "vehicle"))
     for table in data:
         if not isinstance(data[table], dict):
             raise ValueError(f"{table!r} must be a table, got {data[table]!r}")
@@ -221,6 +268,9 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
         raise ValueError("sweep.variants is missing (it may be left out only for a grid)")
     check_sweep(variants, variants * len(controllers), len(params))
     scene = parse_scene(data, source)
+    if "vehicle" in data:
+        scene = scene._replace(vehicle=parse_vehicle(data["vehicle"], scene.arm(), sim_config))
+    check_vehicle_params(params, scene.vehicle)
     return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params, scene)
 
 

@@ -1,7 +1,8 @@
 """The quantities a sweep can vary, as data: one table row per parameter.
 
-Each parameter names where its value goes (`targets`: a path into `Case`, or
-into the plant `Arm` after "arm.") and how it gets there (`mode`): "set"
+Each parameter names where its value goes (`targets`: a path into `Case`, into
+the plant `Arm` after "arm.", or into the plant's `Vehicle` after "vehicle.",
+which a study without a vehicle skips) and how it gets there (`mode`): "set"
 replaces the value, "scale" multiplies it, "add" shifts it. A path may end in
 an index, "initial_offset[0]"; a "set" on a vector field (every cylinder's
 diameter) fills it. One generic reader (`own_values`) and one writer
@@ -18,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..base._domain import NON_NEGATIVE, POSITIVE, REAL, Domain
+from ..base._domain import FRACTION, NON_NEGATIVE, POSITIVE, REAL, Domain
 from ..base._enums import ParamMode, parse
 from ..control._cases import GAIN_DOMAINS, Case, Gains
 from ..physics._arm import Arm
@@ -46,8 +47,15 @@ class Param(NamedTuple):
 
     @property
     def side(self) -> str:
-        """ "plant" (the arm and water the controller does not know) or "case"."""
-        return "plant" if self.targets[0].startswith("arm.") else "case"
+        """ "plant" (the arm and water the controller does not know), "vehicle" (the
+        vehicle's hull and thrusters, which its station keeper does not know) or "case"."""
+        first = self.targets[0]
+        if first.startswith("arm."):
+            return "plant"
+        return "vehicle" if first.startswith("vehicle.") else "case"
+
+
+THRUSTERS = 8  # thruster1_efficiency ... thruster8_efficiency: the example layouts' count
 
 
 def _param(target, mode, domain, unit, doc) -> Param:
@@ -76,7 +84,7 @@ PARAMS: dict[str, Param] = {
     },
     "network_weight0": _param("weight0", "set", REAL, "", "every entry of the network's initial weights W-hat(0) (the paper's 0.2)"),
     "force_gain_scale": _param("gains.force_gain", "scale", POSITIVE, "", "K_F = scale x the case's K_F"),
-    "fluid_density": _param("arm.fluid_density", "set", POSITIVE, "kg/m^3", "the water's density (plant only)"),
+    "fluid_density": _param(("arm.fluid_density", "vehicle.hull.fluid_density"), "set", POSITIVE, "kg/m^3", "the water's density (plant only; the arm's and its vehicle's)"),
     "drag_coefficient": _param("arm.drag_coefficient", "set", NON_NEGATIVE, "", "Morison C_D (plant only)"),
     "added_mass_coefficient": _param("arm.added_mass_coefficient", "set", NON_NEGATIVE, "", "Morison C_M (plant only)"),
     "link_diameter": _param("arm.cylinder_diameter", "set", POSITIVE, "m", "diameter of every cylinder (plant only)"),
@@ -85,6 +93,19 @@ PARAMS: dict[str, Param] = {
     "current_heading": _param("arm.current_heading", "set", REAL, "rad", "the current's direction, from base x towards y (plant only)"),
     "current_variation": _param("arm.current_variation", "set", NON_NEGATIVE, "m/s", "standard deviation of the current's speed varying in time, a Gauss-Markov process with its own realization per variant (plant only)"),
     "current_time_constant": _param("arm.current_time_constant", "set", POSITIVE, "s", "correlation time of the current's variation (plant only)"),
+    "vehicle_mass": _param(("vehicle.hull.mass", "vehicle.hull.inertia"), "scale", POSITIVE, "", "the hull's mass and inertia x value, its volume kept (a payload; vehicle only)"),
+    "vehicle_added_mass": _param("vehicle.hull.added_mass", "scale", NON_NEGATIVE, "", "the hull's added mass M_A x value (vehicle only)"),
+    "vehicle_damping": _param(("vehicle.hull.linear_damping", "vehicle.hull.quadratic_damping"), "scale", NON_NEGATIVE, "", "the hull's linear and quadratic damping x value (vehicle only)"),
+    "vehicle_buoyancy": _param("vehicle.hull.volume", "scale", POSITIVE, "", "the hull's buoyancy x value (its displaced volume; vehicle only)"),
+    **{
+        f"vehicle_buoyancy_offset_{axis}": _param(f"vehicle.hull.center_of_buoyancy[{i}]", "add", REAL, "m", f"the hull's centre of buoyancy moved along body {axis} (vehicle only)")
+        for i, axis in enumerate("xyz")
+    },
+    "thruster_efficiency": _param("vehicle.thrusters.efficiency", "set", FRACTION, "", "every thruster gives this fraction of its command (1 healthy, 0 failed; vehicle only)"),
+    **{
+        f"thruster{i + 1}_efficiency": _param(f"vehicle.thrusters.efficiency[{i}]", "set", FRACTION, "", f"thruster {i + 1} gives this fraction of its command (0: failed; vehicle only)")
+        for i in range(THRUSTERS)
+    },
 }  # fmt: skip
 
 
@@ -147,13 +168,14 @@ def _per_run(v: np.ndarray, x: np.ndarray) -> np.ndarray:
     return v.reshape(v.shape + (1,) * (x.ndim - 1))
 
 
-def own_values(name: str, base: Case, arm: Arm) -> np.ndarray:
+def own_values(name: str, base: Case, arm: Arm, vehicle=None) -> np.ndarray:
     """(C,) each controller's value of `name` when the sweep leaves it alone.
 
     Args:
         name: a key of `PARAMS`.
         base: the controllers' cases stacked on a leading axis of C.
         arm: the nominal (unbatched) arm.
+        vehicle: the nominal (unbatched) `Vehicle`, for a vehicle parameter.
     """
     param = PARAMS[name]
     count = base.use_fs.shape[0]
@@ -162,13 +184,15 @@ def own_values(name: str, base: Case, arm: Arm) -> np.ndarray:
     if param.mode == "add":
         return np.zeros(count)
     target = param.targets[0]
-    if param.side == "plant":  # one arm for every controller; a vector field is filled alike
-        return np.full(count, float(_get(arm, target.removeprefix("arm.")).flat[0]))
+    if param.side in ("plant", "vehicle"):  # one plant for every controller; a vector
+        root = arm if param.side == "plant" else vehicle  # field is filled alike
+        return np.full(count, float(_get(root, target.partition(".")[2]).flat[0]))
     return np.asarray(_get(base, target), float)
 
 
 def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None]:
-    """Sets parameter `name` to the (runs,) values `v` in batched cases (and plants).
+    """Sets parameter `name` to the (runs,) values `v` in batched cases (and plants); a
+    vehicle's targets are skipped (`apply_to_plant` sets them too).
 
     Args:
         name: a key of `PARAMS`.
@@ -180,6 +204,13 @@ def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None
     Returns:
         (cases, arms) with the parameter applied.
     """
+    cases, arms, _ = apply_to_plant(name, cases, arms, None, v)
+    return cases, arms
+
+
+def apply_to_plant(name: str, cases: Case, arms: Arm | None, vehicles, v):
+    """`apply`, and to the batched vehicles (None: a study without one, whose vehicle
+    targets are skipped): (cases, arms, vehicles)."""
     param = PARAMS[name]
     xp = jnp if isinstance(v, jax.Array) else np
     v = xp.asarray(v, cases.use_fs.dtype)
@@ -192,6 +223,9 @@ def apply(name: str, cases: Case, arms: Arm | None, v) -> tuple[Case, Arm | None
     for target in param.targets:
         if target.startswith("arm."):
             arms = _set(arms, _steps(target.removeprefix("arm.")), update, xp)
+        elif target.startswith("vehicle."):
+            if vehicles is not None:
+                vehicles = _set(vehicles, _steps(target.removeprefix("vehicle.")), update, xp)
         else:
             cases = _set(cases, _steps(target), update, xp)
-    return cases, arms
+    return cases, arms, vehicles

@@ -40,6 +40,7 @@ from ..sim._path import PAPER_ORIENTATION, Reference, make_reference
 from ..sim._reach import check_reach
 from ..sim._segments import make_path
 from ._validate import unknown
+from ._vehicle_scene import VehicleScene
 
 ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
 PATH_KEYS = ("segments", "rotation", "initial_position", "initial_guess_deg")
@@ -59,6 +60,7 @@ class Scene(NamedTuple):
         path_options: `make_reference` keywords (rotation, initial_position,
             initial_guess_deg).
         urdf_sha256: the URDF text's digest (what a resumed sweep must find again).
+        vehicle: the `VehicleScene` the arm rides on (`[vehicle]`), or None: a fixed base.
     """
 
     urdf: str | None = None
@@ -66,6 +68,7 @@ class Scene(NamedTuple):
     segments: tuple | None = None
     path_options: dict | None = None
     urdf_sha256: str | None = None
+    vehicle: VehicleScene | None = None
 
     @property
     def is_paper(self) -> bool:
@@ -87,9 +90,11 @@ class Scene(NamedTuple):
     def record(self) -> dict | None:
         """What decides the results, as plain JSON data (None for the paper's)."""
         if self.is_paper:
-            return None
+            return None if self.vehicle is None else dict(vehicle=self.vehicle.record())
         cylinders = (self.arm_options or {}).get("cylinders")
+        on = {} if self.vehicle is None else dict(vehicle=self.vehicle.record())
         return dict(
+            **on,
             urdf=self.urdf and os.path.basename(self.urdf),
             urdf_sha256=self.urdf_sha256,
             arm={k: v for k, v in (self.arm_options or {}).items() if k != "cylinders"},

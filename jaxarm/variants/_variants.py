@@ -16,7 +16,7 @@ from ..control._cases import Case, TunedGains, check_gains_reach, paper_cases
 from ..physics._arm import Arm
 from ._config import SweepConfig
 from ._distributions import current_realizations, grid_size, uniforms
-from ._params import PARAMS, apply, in_a_current, own_values
+from ._params import PARAMS, apply_to_plant, in_a_current, own_values
 
 
 def sample_variants(config: SweepConfig, seed: int) -> dict[str, np.ndarray]:
@@ -70,6 +70,10 @@ class Variants(NamedTuple):
         base: the controllers' paper cases stacked on a leading axis (NumPy leaves).
         arm: the nominal arm (the controller's, and the plant's unless the plant varies).
         gains: the tuned gains its controller runs with (or None: Table 2).
+        vehicle: the nominal `Vehicle` the arm rides on (NumPy leaves; trimmed for the
+            arm's start when the config says so), or None: a fixed base.
+        station_gains: the station keeper's `PIDGains`, designed for the nominal
+            vehicle (or None).
     """
 
     config: SweepConfig
@@ -78,6 +82,8 @@ class Variants(NamedTuple):
     base: Case
     arm: Arm
     gains: TunedGains | None
+    vehicle: object = None
+    station_gains: object = None
 
     @property
     def dtype(self):
@@ -94,6 +100,8 @@ class VariantBatch(NamedTuple):
         values: parameter name -> (runs,) value each run used (a parameter
             restricted to some controllers shows the others' own value).
         variant, controller: (runs,) variant index and paper case of each run.
+        vehicle: the runs' vehicles, batched, when the config varies the vehicle; else
+            the nominal one (None: a fixed base).
     """
 
     arm: Arm
@@ -102,6 +110,7 @@ class VariantBatch(NamedTuple):
     values: dict[str, np.ndarray]
     variant: np.ndarray
     controller: np.ndarray
+    vehicle: object = None
 
 
 def make_variants(
@@ -133,7 +142,13 @@ def make_variants(
     arm = in_a_current(config.scene.arm(dtype), config.params)
     cases = paper_cases(config.controllers, gains, dtype=dtype, num_joints=arm.num_joints)
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
-    return Variants(config, int(seed), samples, base, arm, gains)
+    vehicle = station = None
+    if config.scene.vehicle is not None:  # trimmed for the arm where the path starts
+        start = config.scene.reference(arm, config.sim).q[0]
+        vehicle = config.scene.vehicle.vehicle(arm, start)
+        station = jax.tree.map(np.asarray, config.scene.vehicle.gains(arm, vehicle))
+        vehicle = jax.tree.map(np.asarray, vehicle)
+    return Variants(config, int(seed), samples, base, arm, gains, vehicle, station)
 
 
 def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
@@ -147,7 +162,7 @@ def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
     nominal = jax.tree.map(np.asarray, variants.arm)
     values = {}
     for name, dist in config.params.items():
-        own = own_values(name, variants.base, nominal)[which]
+        own = own_values(name, variants.base, nominal, variants.vehicle)[which]
         applies = (
             np.ones(len(rows), bool)
             if dist.controllers is None
@@ -181,10 +196,15 @@ def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> 
         if config.plant_varies
         else None
     )
+    vehicles = (
+        jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + x.shape).copy(), variants.vehicle)
+        if config.vehicle_varies
+        else None
+    )
     values = run_values(variants, rows)
     for name, v in values.items():
         if name not in unapplied:
-            cases, arms = apply(name, cases, arms, v)
+            cases, arms, vehicles = apply_to_plant(name, cases, arms, vehicles, v)
     if arms is not None and arms.current_draws is not None:
         # Each variant its own realization of the current, the same under every controller.
         modes = arms.current_draws.shape[-1]
@@ -197,4 +217,5 @@ def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> 
         values=values,
         variant=variant,
         controller=np.asarray(config.controllers)[which],
+        vehicle=vehicles if config.vehicle_varies else variants.vehicle,
     )

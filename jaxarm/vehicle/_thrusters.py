@@ -52,6 +52,9 @@ class ThrusterLayout(NamedTuple):
         max_reverse_thrust: (k,) the magnitude of the largest negative thrust, N.
         time_constant: (k,) T_i of the first-order lag ṫ = (t_cmd - t) / T_i, s.
         dead_band: (k,) commands with |t_cmd| <= dead_band give no thrust, N.
+        efficiency: (k,) the fraction of its command each thruster gives, in [0, 1]:
+            1 healthy, below 1 weakened (fouled, worn), 0 failed. The plant's alone:
+            the allocation and the station keeper do not know it. None: every one 1.
     """
 
     position: jax.Array
@@ -60,6 +63,7 @@ class ThrusterLayout(NamedTuple):
     max_reverse_thrust: jax.Array
     time_constant: jax.Array
     dead_band: jax.Array
+    efficiency: jax.Array | None = None
 
     @property
     def num_thrusters(self) -> int:
@@ -124,18 +128,22 @@ def allocate(layout: ThrusterLayout, wrench: jax.Array, weights=None) -> Allocat
     return Allocation(thrust=cut, saturated=saturated, achieved=b @ cut)
 
 
-def thrust_rate(commanded, actual, time_constant, dead_band=DEFAULT_DEAD_BAND) -> jax.Array:
-    """ṫ = (t_cmd - t) / T, each thruster's thrust following its command with a
+def thrust_rate(
+    commanded, actual, time_constant, dead_band=DEFAULT_DEAD_BAND, efficiency=None
+) -> jax.Array:
+    """ṫ = (η t_cmd - t) / T, each thruster's thrust following its command with a
     first-order lag (the motor and propeller spinning up); (k,) or any shape that
     broadcasts.
 
     A command inside ±dead_band is taken as zero (an ESC that does not start the motor
-    for small commands); outside it the thruster follows the command itself. Default 0:
-    no dead band. The solver calls this as the rate of the thrust states; saturation is
-    `allocate`'s.
+    for small commands); outside it the thruster follows the command itself, times its
+    efficiency η (`ThrusterLayout.efficiency`; None: 1). Default 0: no dead band. The
+    solver calls this as the rate of the thrust states; saturation is `allocate`'s.
     """
     commanded = jnp.asarray(commanded)
     effective = jnp.where(jnp.abs(commanded) > dead_band, commanded, 0.0)
+    if efficiency is not None:
+        effective = efficiency * effective
     return (effective - actual) / time_constant
 
 
@@ -147,6 +155,7 @@ def make_thruster_layout(
     max_reverse_thrust=None,
     time_constant=DEFAULT_TIME_CONSTANT,
     dead_band=DEFAULT_DEAD_BAND,
+    efficiency=1.0,
     dtype=None,
 ) -> ThrusterLayout:
     """Builds a `ThrusterLayout`, checking it before anything is traced or compiled.
@@ -160,6 +169,8 @@ def make_thruster_layout(
             (default): max_thrust, a symmetric bound.
         time_constant: () or (k,) s, > 0 (default 0.1 s).
         dead_band: () or (k,) N, >= 0 (default 0: none).
+        efficiency: () or (k,) in [0, 1] (default 1: healthy; 0: failed); the plant's,
+            unknown to the allocation.
         dtype: float32 or float64; default JAX's default float.
 
     Raises:
@@ -183,6 +194,7 @@ def make_thruster_layout(
         max_reverse_thrust=(max_reverse_thrust, (k,), "non-negative"),
         time_constant=(time_constant, (k,), "positive"),
         dead_band=(dead_band, (k,), "non-negative"),
+        efficiency=(efficiency, (k,), "fraction"),
     )
     out = {name: _field(name, *spec, dtype) for name, spec in fields.items()}
     out["direction"] = _unit_directions(out["direction"])
@@ -208,6 +220,8 @@ def _field(name, value, shape, sign, dtype) -> jax.Array:
         raise ValueError(f"ThrusterLayout.{name} contains NaN or inf")
     if (sign == "positive" and np.any(v <= 0)) or (sign == "non-negative" and np.any(v < 0)):
         raise ValueError(f"ThrusterLayout.{name} must be {sign}, got {v}")
+    if sign == "fraction" and np.any((v < 0) | (v > 1)):
+        raise ValueError(f"ThrusterLayout.{name} must lie in [0, 1], got {v}")
     return array
 
 

@@ -13,29 +13,35 @@ import jax.numpy as jnp
 
 from ..base._compile import compiler_options
 from ..sim._closed_loop import SimConfig, vmap_simulate
-from ..variants._params import apply
+from ..sim._uvms_loop import vmap_simulate_uvms
+from ..variants._params import apply_to_plant
 
 
 class _Confirmation:
-    """values -> `Metrics` as printed at the finer step; its reference made on first use."""
+    """values -> `Metrics` as printed at the finer step; its reference made on first use.
+    `args` come before the reference, `after` (a vehicle and its gains) after it."""
 
-    def __init__(self, printed, args, arm, sim, scene):
+    def __init__(self, printed, args, arm, sim, scene, after=()):
         self.printed, self.args, self.arm, self.sim, self.scene = printed, args, arm, sim, scene
+        self.after = after
         self.reference = None
 
     def __call__(self, values):
         if self.reference is None:
             self.reference = self.scene.reference(self.arm, self.sim)
-        return self.printed(values, *self.args, self.reference)
+        return self.printed(values, *self.args, self.reference, *self.after)
 
 
 @functools.lru_cache(maxsize=8)
-def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple):
+def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, options: tuple,
+              vehicle=None, vehicle_varies: bool = False):  # fmt: skip
     """(smooth, gradient, printed, traces) jitted once per program: every controller and every
-    call with the same box and settings reuses the compiles (the values are arguments)."""
-    smooth_runs = _runs_fn(sim, plant_varies, names, smooth=True, record=False)
+    call with the same box and settings reuses the compiles (the values are arguments).
+    `vehicle`: the study's `VehicleScene` (None: a fixed base)."""
+    on = dict(vehicle=vehicle, vehicle_varies=vehicle_varies)
+    smooth_runs = _runs_fn(sim, plant_varies, names, smooth=True, record=False, **on)
     smooth = lambda values, *a: getattr(smooth_runs(values, *a).metrics, metric)
-    printed_runs = _runs_fn(sim, plant_varies, names, smooth=False, record=False)
+    printed_runs = _runs_fn(sim, plant_varies, names, smooth=False, record=False, **on)
 
     def total(values, *a):
         per_start = smooth(values, *a)
@@ -46,18 +52,27 @@ def _compiled(sim, plant_varies: bool, names: tuple[str, ...], metric: str, opti
         jit(smooth),
         jit(jax.value_and_grad(total, has_aux=True)),
         jit(lambda values, *a: printed_runs(values, *a).metrics),
-        jit(_runs_fn(sim, plant_varies, names, smooth=False, record=True)),
+        jit(_runs_fn(sim, plant_varies, names, smooth=False, record=True, **on)),
     )
 
 
-def _runs_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth, record):
-    """(values (K, P), cases, arms, model, reference) -> the K runs' `Rollout`."""
+def _runs_fn(sim: SimConfig, plant_varies: bool, names: tuple[str, ...], smooth, record,
+             vehicle=None, vehicle_varies: bool = False):  # fmt: skip
+    """(values (K, P), cases, arms, model, reference[, vehicles, station gains]) -> the K
+    runs' `Rollout` (on a vehicle: `UvmsRollout`)."""
     sim = dataclasses.replace(sim, smooth=smooth, record=record)
-    run = vmap_simulate(plant_varies)
+    if vehicle is None:
+        run = vmap_simulate(plant_varies)
+    else:
+        loop = vehicle.loop_config(sim)
+        run_uvms = vmap_simulate_uvms(plant_varies, vehicle_varies, batch_gains=False)
 
-    def runs_of(values, cases, arms, model_arm, reference):
+    def runs_of(values, cases, arms, model_arm, reference, *on_vehicle):
+        vehicles, gains = on_vehicle or (None, None)
         for j, name in enumerate(names):
-            cases, arms = apply(name, cases, arms, values[:, j])
-        return run(arms, cases, reference, sim, model_arm, None)
+            cases, arms, vehicles = apply_to_plant(name, cases, arms, vehicles, values[:, j])
+        if vehicle is None:
+            return run(arms, cases, reference, sim, model_arm, None)
+        return run_uvms(arms, vehicles, cases, reference, gains, loop, model_arm)
 
     return runs_of

@@ -160,13 +160,19 @@ def search_problem(
     reference = sweep.scene.reference(variants.arm, sweep.sim)
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
     args = (as_jax(batch.cases), as_jax(batch.arm), as_jax(batch.model_arm), reference)
+    on_vehicle = ()  # the vehicles (batched when the study varies them) and their gains
+    if sweep.scene.vehicle is not None:
+        on_vehicle = (as_jax(batch.vehicle), as_jax(variants.station_gains))
     options = tuple(sorted((compiler_options or {}).items()))
-    compiled = _compiled(sweep.sim, sweep.plant_varies, box.names, metric, options)
+    programs = lambda sim: _compiled(sim, sweep.plant_varies, box.names, metric, options,
+                                     sweep.scene.vehicle, sweep.vehicle_varies)  # fmt: skip
+    compiled = programs(sweep.sim)
     key = _problem_key(controller, metric, starts, seed, sweep, box, drawn)
     confirm, finer = None, sweep.sim.confirming()
     if finer is not None:
-        printed_finer = _compiled(finer, sweep.plant_varies, box.names, metric, options)[2]
-        confirm = _Confirmation(printed_finer, args[:3], variants.arm, finer, sweep.scene)
+        confirm = _Confirmation(programs(finer)[2], args[:3], variants.arm, finer, sweep.scene,
+                                on_vehicle)  # fmt: skip
+    args += on_vehicle
     settings = _problem_settings(controller, metric, starts, seed, sweep, box, drawn)
     return SearchProblem(controller, metric, box, drawn, args, *compiled, key, confirm, settings)
 

@@ -1,0 +1,143 @@
+"""The studies on the arm's vehicle: a `[vehicle]` config swept from the command line is
+each variant run alone on a vehicle built by hand (the parameters reach the hull, the
+thrusters and the water); bad vehicles are refused in one line with exit 2 before anything
+compiles or any folder is made; a worst-case search climbs the vehicle's box (long tier).
+"""
+
+import os
+
+import jax
+import numpy as np
+import pytest
+
+import jaxarm as ja
+import jaxarm.vehicle as jv
+from jaxarm.cli import main
+
+# 0.3 s of case 4 on the work-class vehicle, two variants: one with thruster 5 failed, one
+# healthy (a grid), each with its own added mass, centre of buoyancy and current.
+VEHICLE_SWEEP = """
+[sweep]
+name = "on-vehicle"
+controllers = [4]
+variants = 2
+chunk = 2
+plots = false
+
+[sim]
+horizon = 0.3
+step = 0.005
+
+[vehicle]
+hull = "work-class"
+
+[params]
+vehicle_added_mass = { dist = "uniform", low = 0.7, high = 1.3 }
+vehicle_buoyancy_offset_z = { dist = "uniform", low = -0.05, high = 0.05 }
+thruster5_efficiency = { dist = "grid", values = [0.0, 1.0] }
+current_speed = { dist = "uniform", low = 0.2, high = 0.5 }
+"""
+
+
+@pytest.fixture(scope="module")
+def vehicle_sweep(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("vehicle")
+    config = folder / "on-vehicle.toml"
+    config.write_text(VEHICLE_SWEEP)
+    code = main(["sweep", str(config), "--out", str(folder / "out"), "--seed", "3"])
+    return code, folder / "out"
+
+
+def _by_hand(row, arm, reference):
+    """The variant's plant, vehicle and gains built from the library's pieces directly."""
+    vehicle = jv.make_vehicle(
+        jv.heavy_vehicle_for_paper_arm(), thrusters=jv.heavy_vehicle_thrusters()
+    )
+    vehicle = ja.sim.trimmed_vehicle(arm, vehicle, reference.q[0])
+    gains = ja.sim.station_gains_for(arm, vehicle)  # designed for the nominal vehicle
+    hull = vehicle.hull
+    moved = hull.center_of_buoyancy + np.array([0.0, 0.0, row["vehicle_buoyancy_offset_z"]])
+    hull = hull._replace(added_mass=hull.added_mass * row["vehicle_added_mass"],
+                         center_of_buoyancy=moved)  # fmt: skip
+    efficiency = np.ones(8)
+    efficiency[4] = row["thruster5_efficiency"]
+    thrusters = vehicle.thrusters._replace(efficiency=efficiency)
+    plant = arm.replace(current_speed=row["current_speed"], current_heading=0.0)
+    return plant, vehicle._replace(hull=hull, thrusters=thrusters), gains
+
+
+def test_a_vehicle_sweep_is_each_variant_alone_on_a_vehicle_built_by_hand(vehicle_sweep):
+    code, out = vehicle_sweep
+    assert code == 0
+    table = ja.io.read_variants_csv(str(out / "variants.csv"))
+    assert table["thruster5_efficiency"].tolist() == [0.0, 1.0]
+    assert not table["diverged"].any() and not table["integration_limit"].any()
+    assert "rides on the work-class vehicle" in (out / "summary.md").read_text()
+    config = ja.variants.load_sweep_config(str(out.parent / "on-vehicle.toml"))
+    arm = ja.paper_arm()
+    reference = ja.make_reference(arm, config.sim)
+    rows = [{k: v[i] for k, v in table.items()} for i in range(2)]
+    built = [_by_hand(row, arm, reference) for row in rows]
+    plants, vehicles, gains = (
+        jax.tree.map(lambda *xs: np.stack(xs), *part) for part in zip(*built, strict=True)
+    )
+    cases = ja.stack([ja.paper_case(4)] * 2)
+    loop = ja.sim.UvmsConfig(sim=config.sim)
+    alone = ja.sim.simulate_uvms_batch(plants, vehicles, cases, reference, gains, loop, arm).metrics
+    columns = ja.METRIC_COLUMNS + ja.sim.VEHICLE_COLUMNS
+    for column, field, _ in columns:
+        np.testing.assert_allclose(table[column], np.asarray(getattr(alone, field)), rtol=1e-9,
+                                   atol=1e-12, err_msg=column)  # fmt: skip
+    # the failed thruster shows: the vehicle's thrusts differ, so do its offsets
+    assert table["vehicle_offset_max"][0] != table["vehicle_offset_max"][1]
+
+
+BAD_VEHICLES = [
+    ('[vehicle]\nhull_overrides = { mass = -10.0 }', "Hull.mass must be positive"),
+    ('[vehicle]\nhull_overrides = { added_mass = [1, 1, 1, 1, 1, -5] }',
+     "not symmetric positive semi-definite"),
+    ("[vehicle]\nthrusters = { direction = [[1, 0, 0], [1, 0, 0], [1, 0, 0], [1, 0, 0], "
+     "[1, 0, 0], [1, 0, 0], [1, 0, 0], [1, 0, 0]] }", "cannot produce force along y"),
+    ('[vehicle]\nhull = "submarine"', "vehicle.hull must be one of work-class, bluerov2-heavy"),
+    ('[vehicle]\narm_model = "fixed"', "vehicle.arm_model must be one of fixed-base"),
+    ('[vehicle]\n[sim]\nintegrator = "bosh3"', "a [vehicle] study runs RK4 at a fixed step"),
+    ("[params]\nvehicle_damping = 1.2", "params.vehicle_damping varies the arm's vehicle"),
+    ("[vehicle]\n[params]\nthruster9_efficiency = 0.5", "unknown parameter"),
+    ("[vehicle]\n[params]\nthruster2_efficiency = 1.5", "params.thruster2_efficiency"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("text, named", BAD_VEHICLES)
+def test_a_bad_vehicle_is_refused_in_one_line_before_anything_compiles(text, named, tmp_path,
+                                                                       capsys):  # fmt: skip
+    config = tmp_path / "bad.toml"
+    config.write_text(f"[sweep]\ncontrollers = [4]\nvariants = 2\n{text}\n")
+    out = tmp_path / "out"
+    with _NoCompiles():
+        code = main(["sweep", str(config), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and named in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not os.path.exists(out)
+
+
+class _NoCompiles:
+    """Fails the test if JAX compiles anything inside it."""
+
+    def __enter__(self):
+        from helpers import CompileEvents
+
+        self.events = CompileEvents().__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self.events.__exit__(*exc)
+        assert not self.events.compiled, f"compiled {self.events.compiled}"
+
+
+def test_the_shipped_vehicle_config_loads_and_draws():
+    config = ja.variants.load_sweep_config(os.path.join(os.path.dirname(__file__), "..",
+                                                        "sweeps", "vehicle.toml"))  # fmt: skip
+    assert config.scene.vehicle is not None and config.vehicle_varies
+    samples = ja.variants.sample_variants(config, 0)
+    assert set(samples["thruster5_efficiency"]) <= {0.0, 1.0}
