@@ -50,7 +50,7 @@ def _reproduce(args) -> int:
     from ..base._enums import Integrator, parse
     from ..paper._reproduce import REPRODUCE_INTEGRATION, reproduce
     from ..sim._closed_loop import SimConfig
-    from ..tuning._tune import load_gains
+    from ..tuning._gains_file import load_gains
 
     cases = parse_cases(args.cases)
     integrator = parse(Integrator, args.integrator, "--integrator")
@@ -127,7 +127,7 @@ def _sweep(args) -> int:
     `[--coordinator HOST:PORT --num-processes P --process-id I | --distributed]`."""
     from ..sweep._distributed import is_main
     from ..sweep._sweep import run_sweep
-    from ..tuning._tune import load_gains
+    from ..tuning._gains_file import load_gains
     from ..variants._config import load_sweep_config, with_overrides
 
     _join_processes(args)  # before any JAX work
@@ -156,8 +156,10 @@ def _tune(args) -> int:
     from ..base._budget import check_reference
     from ..io._store import check_output_folder, folder_lock, write_text
     from ..tuning._config import load_tune_config, tuning_problem
+    from ..tuning._gains_file import save_gains
     from ..tuning._report import compare_gains, plot_loss, tune_report
-    from ..tuning._tune import make_optimizer, save_gains, tune
+    from ..tuning._station import VehicleGains
+    from ..tuning._tune import make_optimizer, tune
     from ..variants._validate import non_negative_int, positive_int
 
     non_negative_int("--seed", args.seed)  # before the folder exists, not inside its lock
@@ -178,6 +180,8 @@ def _tune(args) -> int:
         )  # fmt: skip
         seconds = time.perf_counter() - tic
         start = jax.tree.map(lambda x: x[0], train.cases.gains)
+        if train.vehicle is not None:  # the station keeper's gains, designed or tuned
+            start = VehicleGains(start, train.station_gains)
         print(f"held-out comparison: {tc.heldout_variants} variants, {tc.heldout_horizon:g} s",
               flush=True)  # fmt: skip
         rows = compare_gains(held, {"Table 2": start, "tuned": tuned}, tc.heldout_horizon, tc.sweep)

@@ -286,10 +286,14 @@ class TunedGains(NamedTuple):
     Attributes:
         controller: the paper case they were tuned for.
         gains: Table 2 names -> values.
+        station: the station keeper's gains tuned beside them on a vehicle (a `PIDGains`
+            field -> (6,) values: kp, ki, kd, integral_limit), or None; a study on a
+            vehicle runs its station keeper with them, a fixed base has none to run.
     """
 
     controller: int
     gains: dict
+    station: dict | None = None
 
 
 def gains_for(number: int, tuned: TunedGains | None) -> dict:

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..base._enums import VehicleMotion
 from ..control._cases import CASE_NAMES, SAME_CONTROLLER
 from ..sim._metrics import METRIC_COLUMNS
 from ..sim._uvms_metrics import VEHICLE_COLUMNS
@@ -164,7 +165,8 @@ def write_summary_md(path: str, summary: list[dict], variants: Variants) -> str:
 def vehicle_text(vehicle) -> str:
     """What the arm rides on, in words (a `VehicleScene`)."""
     keeping = "keeping station" if vehicle.station_keeping else "its thrusters idle"
-    motion = "held ideally still" if vehicle.motion == "held" else f"free, {keeping}"
+    held = vehicle.motion is VehicleMotion.HELD
+    motion = "held ideally still" if held else f"free, {keeping}"
     trim = ", trimmed for the arm" if vehicle.trim else ""
     return (
         f"The arm rides on the {vehicle.hull} vehicle{trim} ({motion}; the arm's controller's "

@@ -15,11 +15,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..base._enums import Schedule
+from ..base._enums import Schedule, VehicleMotion
 from ..base._files import read_toml
 from ..control._cases import CASE_NAMES, DEFINING_GAINS, paper_case
 from ..sim._closed_loop import SimConfig
 from ..sim._config import PAPER_DURATION
+from ..sim._uvms_loop import UvmsConfig
 from ..variants._config import SweepConfig, load_sweep_config
 from ..variants._validate import (
     controller,
@@ -30,7 +31,8 @@ from ..variants._validate import (
     unknown,
 )
 from ..variants._variants import make_variants, variant_batch
-from ._tune import TUNABLE_GAINS, LossWeights, TuneProblem, check_movable
+from ._station import STATION_GAINS
+from ._tune import TUNABLE, TUNABLE_GAINS, LossWeights, TuneProblem, check_movable
 
 
 class TuneConfig(NamedTuple):
@@ -71,10 +73,12 @@ class TuneConfig(NamedTuple):
     weights: LossWeights
     sweep: SweepConfig
 
-    def training_config(self) -> SimConfig:
+    def training_config(self) -> SimConfig | UvmsConfig:
         """The training rollouts' settings: `tuning_config` over `horizon`, under the
-        variants config's `[sim]`."""
-        return tuning_config(self.horizon, self.sweep.sim.path_duration, self.sweep.sim)
+        variants config's `[sim]` (on its vehicle, that vehicle's `UvmsConfig` around it)."""
+        sim = tuning_config(self.horizon, self.sweep.sim.path_duration, self.sweep.sim)
+        vehicle = self.sweep.scene.vehicle
+        return sim if vehicle is None else vehicle.loop_config(sim)
 
     def heldout_config(self) -> SimConfig:
         """The held-out rollouts' settings: the variants config's `[sim]` over
@@ -123,9 +127,9 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
     t["schedule"] = one_of("tune.schedule", t["schedule"], [m.value for m in Schedule])
     if not isinstance(t["gains"], list) or not t["gains"]:
         raise ValueError(f"tune.gains must be a non-empty list of gain names, got {t['gains']!r}")
-    bad = [g for g in t["gains"] if g not in TUNABLE_GAINS]
+    bad = [g for g in t["gains"] if g not in TUNABLE]
     if bad:
-        raise ValueError(f"tune.gains: cannot tune {bad}; tunable: {list(TUNABLE_GAINS)}")
+        raise ValueError(f"tune.gains: cannot tune {bad}; tunable: {list(TUNABLE)}")
     if len(set(t["gains"])) != len(t["gains"]):
         raise ValueError(f"tune.gains repeats a gain: {t['gains']}")
     defining = [g for g in t["gains"] if g in DEFINING_GAINS.get(t["controller"], ())]
@@ -134,8 +138,9 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
             f"tune.gains: {defining} define case {t['controller']} "
             f"({CASE_NAMES[t['controller']]}); tuning them would make it another controller"
         )
+    arm_gains = [g for g in t["gains"] if g in TUNABLE_GAINS]
     try:
-        check_movable(paper_case(t["controller"]).gains, t["gains"], t["controller"])
+        check_movable(paper_case(t["controller"]).gains, arm_gains, t["controller"])
     except ValueError as err:
         raise ValueError(f"tune.gains: {err}") from None
     if not isinstance(t["variants"], str) or not t["variants"]:
@@ -145,6 +150,15 @@ def parse_tune_config(data: dict, source: str = "<config>") -> TuneConfig:
         sweep = load_sweep_config(t["variants"])  # its arm and path, checked now
     except ValueError as err:
         raise ValueError(f"tune.variants: {err}") from None
+    station = [g for g in t["gains"] if g in STATION_GAINS]
+    vehicle = sweep.scene.vehicle
+    if station and (
+        vehicle is None or not vehicle.station_keeping or vehicle.motion is VehicleMotion.HELD
+    ):
+        raise ValueError(
+            f"tune.gains: {station} tune the station keeper of a free vehicle: the variants "
+            "config has no [vehicle], or its vehicle is held or keeps no station"
+        )
     rollouts = {"horizon": lambda h: tuning_config(h, sweep.sim.path_duration, sweep.sim),
                 "heldout_horizon": lambda h: deployed_config(h, sweep.sim)}  # fmt: skip
     for key, rollout in rollouts.items():  # the rollouts, checked now, not after training
@@ -186,13 +200,19 @@ def deployed_config(horizon: float, sim: SimConfig | None = None) -> SimConfig:
     return dataclasses.replace(base, horizon=horizon, record=False, smooth=False)
 
 
-def tuning_problem(tc: TuneConfig, count: int, seed: int, config: SimConfig) -> TuneProblem:
+def tuning_problem(
+    tc: TuneConfig, count: int, seed: int, config: SimConfig | UvmsConfig
+) -> TuneProblem:
     """`count` variants of the tuned controller, drawn from `tc.variants` with `seed`,
     on its arm and path (the paper's unless it has an [arm] or [path]) sampled for
-    `config` (whose `path_duration` should be the variants config's)."""
+    `config` (whose `path_duration` should be the variants config's), and on its vehicle
+    if it has one."""
     sweep = tc.sweep._replace(controllers=(tc.controller,), variants=count)
     variants = make_variants(sweep, seed)
     batch = variant_batch(variants, np.arange(count))
     as_jax = lambda t: None if t is None else jax.tree.map(jnp.asarray, t)
-    reference = sweep.scene.reference(variants.arm, config)
-    return TuneProblem(as_jax(batch.arm), as_jax(batch.cases), reference, as_jax(batch.model_arm))
+    sim = config.sim if isinstance(config, UvmsConfig) else config
+    reference = sweep.scene.reference(variants.arm, sim)
+    return TuneProblem(as_jax(batch.arm), as_jax(batch.cases), reference, as_jax(batch.model_arm),
+                       vehicle=as_jax(batch.vehicle),
+                       station_gains=as_jax(variants.station_gains))  # fmt: skip

@@ -6,12 +6,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..control._cases import Gains
 from ..io._report import markdown_table
 from ..sim._batch import simulate_batch
+from ..sim._uvms_loop import simulate_uvms_batch
 from ..variants._config import SweepConfig
 from ..variants._scene import Scene
 from ._config import TuneConfig, deployed_config
+from ._station import VehicleGains, value_of
 from ._tune import TuneHistory, TuneProblem
 
 
@@ -22,7 +23,7 @@ def compare_gains(
 
     Args:
         problem: the variants (their path is resampled for `horizon`).
-        gain_sets: label -> unbatched `Gains`.
+        gain_sets: label -> unbatched `Gains` (on a vehicle, `VehicleGains`).
         horizon: rollout length, s.
         sweep: the variants config, for its arm, path, path duration and `[sim]`
             settings (default: the paper's arm and 1000 s scenario, `SimConfig()`'s).
@@ -36,10 +37,15 @@ def compare_gains(
     cases = problem.cases
     rows = {}
     for label, gains in gain_sets.items():
-        batched = jax.tree.map(lambda g, b: jnp.broadcast_to(g, b.shape), gains, cases.gains)
-        m = simulate_batch(
-            problem.arm, cases._replace(gains=batched), reference, config, problem.model_arm
-        ).metrics
+        arm_gains = gains.arm if isinstance(gains, VehicleGains) else gains
+        batched = jax.tree.map(lambda g, b: jnp.broadcast_to(g, b.shape), arm_gains, cases.gains)
+        tuned = cases._replace(gains=batched)
+        if scene.vehicle is None:
+            m = simulate_batch(problem.arm, tuned, reference, config, problem.model_arm).metrics
+        else:
+            loop = scene.vehicle.loop_config(config)
+            m = simulate_uvms_batch(problem.arm, problem.vehicle, tuned, reference, gains.station,
+                                    loop, problem.model_arm).metrics  # fmt: skip
         rows[label] = {k: np.asarray(v) for k, v in m._asdict().items()}
     return rows
 
@@ -59,13 +65,13 @@ def plot_loss(history: TuneHistory, path: str) -> str:
     return save(fig, path)
 
 
-def tune_report(rows: dict, tc: TuneConfig, tuned: Gains, start: Gains, seconds: float) -> str:
+def tune_report(rows: dict, tc: TuneConfig, tuned, start, seconds: float) -> str:
     """report.md: held-out metrics of the starting and the tuned gains.
 
     Args:
         rows: from `compare_gains` with two gain sets, the start first.
         tc: the tune config.
-        tuned, start: the gains.
+        tuned, start: the gains (`Gains`, or on a vehicle `VehicleGains`).
         seconds: wall time of the tuning.
 
     Returns:
@@ -89,6 +95,12 @@ def tune_report(rows: dict, tc: TuneConfig, tuned: Gains, start: Gains, seconds:
         "Means over the variants that did not diverge.",
         "",
     ]
+    if tc.sweep.scene.vehicle is not None:
+        lines[-1:-1] = [
+            "On the vehicle of the variants config: the errors are the tool's, in the world; "
+            "the station keeper starts from its pole-placement gains (vehicle.bandwidth).",
+            "",
+        ]
     metrics = ("e_t", "e_f", "peak_torque", "torque_variation")
     lines += markdown_table(
         ("gains", "E_t (m)", "E_f (N)", "peak τ (N m)", "TV(τ) (N m)", "diverged"),
@@ -106,7 +118,7 @@ def tune_report(rows: dict, tc: TuneConfig, tuned: Gains, start: Gains, seconds:
     ]
     lines += markdown_table(
         ("gain", "Table 2", "tuned"),
-        ((name, np.round(np.asarray(getattr(start, name)), 5).tolist(),
-          np.round(np.asarray(getattr(tuned, name)), 5).tolist()) for name in tc.gains),
+        ((name, np.round(value_of(name, start), 5).tolist(),
+          np.round(value_of(name, tuned), 5).tolist()) for name in tc.gains),
     )  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -11,7 +11,6 @@ agrees with central differences.
 from __future__ import annotations
 
 import functools
-import json
 import logging
 import time
 from typing import NamedTuple
@@ -25,28 +24,23 @@ from ..base._compile import lazy_jit
 from ..base._domain import EXPONENT
 from ..base._enums import Schedule, choices
 from ..base._errors import InputError
-from ..base._files import read_file
 from ..control._cases import (
     GAIN_DOMAINS,
-    SAME_CONTROLLER,
     Case,
     Gains,
-    TunedGains,
-    gains_for,
-    paper_case,
 )
-from ..io._store import write_text
 from ..physics._arm import Arm
 from ..sim._closed_loop import SimConfig, vmap_simulate
 from ..sim._path import Reference
-from ..variants._validate import controller
-from ..variants._validate import number as number_
+from ..sim._uvms_loop import UvmsConfig, vmap_simulate_uvms
+from ._station import STATION_GAINS, VehicleGains, raw_to_station, start_value
 
 TUNABLE_GAINS = (
     "c0", "c1", "c2", "c3", "alpha1", "alpha3", "phi", "k_r",
     "eta_w", "eta_a", "eta_b", "eta_delta", "force_gain", "eta_p", "eps_r",
 )  # fmt: skip
 UNIT_INTERVAL_GAINS = tuple(n for n in TUNABLE_GAINS if GAIN_DOMAINS[n] == EXPONENT)
+TUNABLE = TUNABLE_GAINS + tuple(STATION_GAINS)  # the station keeper's: on a vehicle
 
 
 def check_movable(gains: Gains, names, controller: int | None = None) -> None:
@@ -73,7 +67,7 @@ def _softplus_inverse(x):
     return x + jnp.log(-jnp.expm1(-x))  # log(exp(x) - 1), stable for large x
 
 
-def gain_scales(gains: Gains, names) -> dict:
+def gain_scales(gains: Gains, names, station=None) -> dict:
     """Per-gain scales that put every positive gain's raw parameter at 0 at the start.
 
     A positive gain is `scale · softplus(raw)` with scale = g₀ / log 2, so one unit of
@@ -84,6 +78,7 @@ def gain_scales(gains: Gains, names) -> dict:
     Args:
         gains: one (unbatched) `Gains`, the starting point.
         names: which gains to tune.
+        station: the station keeper's `PIDGains`, for its names ("station_kp", ...).
 
     Returns:
         dict name -> scale array (α₁ and α₃ are not scaled).
@@ -91,25 +86,26 @@ def gain_scales(gains: Gains, names) -> dict:
     scales = {}
     for name in names:
         if name not in UNIT_INTERVAL_GAINS:
-            value = jnp.asarray(getattr(gains, name))
+            value = jnp.asarray(start_value(name, gains, station))
             scales[name] = jnp.where(value > 0, value / jnp.log(2.0), 1.0).astype(value.dtype)
     return scales
 
 
-def gains_to_raw(gains: Gains, names, scales: dict | None = None) -> dict:
+def gains_to_raw(gains: Gains, names, scales: dict | None = None, station=None) -> dict:
     """Unconstrained parameters for the named gains (logit for α, softplus⁻¹ else).
 
     Args:
         gains: one (unbatched) `Gains`.
         names: which gains to tune.
         scales: from `gain_scales` (default: 1 for every gain).
+        station: the station keeper's `PIDGains`, for its names ("station_kp", ...).
 
     Returns:
         dict name -> raw array.
     """
     raw = {}
     for name in names:
-        value = jnp.asarray(getattr(gains, name))
+        value = jnp.asarray(start_value(name, gains, station))
         if name in UNIT_INTERVAL_GAINS:
             raw[name] = jnp.log(value) - jnp.log1p(-value)
         else:
@@ -119,9 +115,12 @@ def gains_to_raw(gains: Gains, names, scales: dict | None = None) -> dict:
 
 
 def raw_to_gains(raw: dict, base: Gains, scales: dict | None = None) -> Gains:
-    """Gains with the tuned entries replaced, broadcast over `base`'s batch shape."""
+    """Gains with the tuned entries replaced, broadcast over `base`'s batch shape (the
+    station keeper's entries are `raw_to_station`'s)."""
     updates = {}
     for name, value in raw.items():
+        if name in STATION_GAINS:
+            continue
         if name in UNIT_INTERVAL_GAINS:
             mapped = jax.nn.sigmoid(value)
         else:
@@ -153,6 +152,8 @@ class TuneProblem(NamedTuple):
         reference: shared by the batch.
         model_arm: the controller's arm when the plants vary (else None).
         gain_scale: from `gain_scales` (None: unscaled softplus).
+        vehicle: the vehicles the arms ride on (batched alike when they vary), or None.
+        station_gains: the station keeper's `PIDGains` on that vehicle (shared).
     """
 
     arm: Arm
@@ -160,13 +161,23 @@ class TuneProblem(NamedTuple):
     reference: Reference
     model_arm: Arm | None = None
     gain_scale: dict | None = None
+    vehicle: object = None
+    station_gains: object = None
 
 
-def batch_metrics(raw: dict, problem: TuneProblem, config: SimConfig):
-    """Metrics of the problem's vmapped batch of variants under the tuned gains `raw`."""
+def batch_metrics(raw: dict, problem: TuneProblem, config: SimConfig | UvmsConfig):
+    """Metrics of the problem's vmapped batch of variants under the tuned gains `raw`: on
+    the fixed base under a `SimConfig`, on the problem's vehicle under a `UvmsConfig`."""
     cases = problem.cases
     tuned = cases._replace(gains=raw_to_gains(raw, cases.gains, problem.gain_scale))
-    run = vmap_simulate(len(problem.arm.batch_shape) == 1)
+    batch_arm = len(problem.arm.batch_shape) == 1
+    if isinstance(config, UvmsConfig):
+        station = raw_to_station(raw, problem.station_gains, problem.gain_scale)
+        batch_vehicle = np.ndim(problem.vehicle.hull.mass) == 1
+        run = vmap_simulate_uvms(batch_arm, batch_vehicle, batch_gains=False)
+        return run(problem.arm, problem.vehicle, tuned, problem.reference, station, config,
+                   problem.model_arm).metrics  # fmt: skip
+    run = vmap_simulate(batch_arm)
     return run(problem.arm, tuned, problem.reference, config, problem.model_arm, None).metrics
 
 
@@ -237,31 +248,38 @@ def tune(
     policy; the optimizer never sees a non-finite gradient.
 
     Args:
-        train: the training variants; their cases' gains (the first's) are the start.
+        train: the training variants; their cases' gains (the first's) are the start
+            (and on a vehicle, their station gains).
         heldout: the held-out variants, reported each iteration, never trained on.
-        config: the training rollout (use smooth=True, record=False).
-        names: gains to tune (subset of `TUNABLE_GAINS`).
+        config: the training rollout (use smooth=True, record=False): a `SimConfig`, or
+            on the problems' vehicle a `UvmsConfig`.
+        names: gains to tune (subset of `TUNABLE_GAINS`; on a vehicle also the station
+            keeper's "station_kp", "station_ki", "station_kd").
         iterations: optimizer steps.
         optimizer: an optax transformation (see `make_optimizer`).
         weights: loss weights.
         log: called with one line per iteration (default: the `jaxarm` logger, at INFO).
 
     Returns:
-        (tuned Gains (unbatched), TuneHistory).
+        (tuned, TuneHistory): tuned the `Gains` (unbatched); on a vehicle, a
+        `VehicleGains` of them and the station keeper's `PIDGains`.
 
     Raises:
         ValueError: for a gain that cannot be tuned.
     """
     weights = LossWeights() if weights is None else weights
     log = logging.getLogger(__name__).info if log is None else log
-    unknown = set(names) - set(TUNABLE_GAINS)
+    on_vehicle = isinstance(config, UvmsConfig)
+    tunable = TUNABLE if on_vehicle else TUNABLE_GAINS
+    unknown = set(names) - set(tunable)
     if unknown:
-        raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(TUNABLE_GAINS)}")
+        raise ValueError(f"cannot tune {sorted(unknown)}; tunable gains: {list(tunable)}")
     start_gains = jax.tree.map(lambda x: x[0], train.cases.gains)
-    check_movable(start_gains, names)  # before anything compiles
-    gain_scale = gain_scales(start_gains, names)
+    start_station = train.station_gains
+    check_movable(start_gains, [n for n in names if n not in STATION_GAINS])  # before compiling
+    gain_scale = gain_scales(start_gains, names, start_station)
     train, heldout = train._replace(gain_scale=gain_scale), heldout._replace(gain_scale=gain_scale)
-    raw = gains_to_raw(start_gains, names, gain_scale)
+    raw = gains_to_raw(start_gains, names, gain_scale, start_station)
     metrics_fn = _batch_metrics_jit
     base = metrics_fn(raw, train, config)
     scale = LossScale(
@@ -278,7 +296,10 @@ def tune(
     final = metrics_fn(raw, train, config)
     if not bool(jnp.isfinite(loss_from_metrics(final, weights, scale))):
         raw = good[0]  # the last step diverged: keep the last gains that did not
-    return raw_to_gains(raw, start_gains, gain_scale), history
+    tuned = raw_to_gains(raw, start_gains, gain_scale)
+    if on_vehicle:
+        tuned = VehicleGains(tuned, raw_to_station(raw, start_station, gain_scale))
+    return tuned, history
 
 
 def _descend(raw, train, config, weights, scale, heldout_loss, optimizer, iterations, history, log):
@@ -331,54 +352,3 @@ def _optimizer_step(optimizer, grads, state, raw, step_scale):
     """One optax update, scaled by `step_scale` (halved after a non-finite step)."""
     updates, state = optimizer.update(grads, state, raw)
     return optax.apply_updates(raw, optax.tree.scale(step_scale, updates)), state
-
-
-def gains_dict(gains: Gains, names=None) -> dict:
-    """Gain name -> value as plain lists and floats (for JSON)."""
-    names = names or Gains._fields
-    return {n: np.asarray(getattr(gains, n)).tolist() for n in names}
-
-
-def save_gains(path: str, gains: Gains, controller: int, names) -> str:
-    """Writes gains.json atomically: {"controller": k, "tuned": [...], "gains": {name: value}}."""
-    record = dict(controller=controller, tuned=list(names), gains=gains_dict(gains))
-    return write_text(path, json.dumps(record, indent=2))
-
-
-def load_gains(path: str) -> TunedGains:
-    """gains.json written by `jaxarm tune`: the controller and its Table 2 gains, checked.
-
-    Args:
-        path: the file.
-
-    Returns:
-        `TunedGains`.
-
-    Raises:
-        ValueError: naming the file and what is wrong (missing, not JSON, no
-            controller, a gain that is not a finite number or is out of its range).
-    """
-    data = read_file(path, "gains file (JSON)", json.load, errors=(json.JSONDecodeError,))
-    if not isinstance(data, dict) or not isinstance(data.get("gains"), dict):
-        raise ValueError(
-            f'{path}: a gains file is {{"controller": k, "gains": {{name: value}}}} '
-            f"(as `jaxarm tune` writes it), got {type(data).__name__}"
-        )
-    try:
-        number = controller(f"{path}: controller", data.get("controller"))
-        gains = {}
-        for name, value in data["gains"].items():
-            where = f"{path}: gains.{name}"
-            if name == "force_gain":
-                if not isinstance(value, list) or len(value) != 3:
-                    raise ValueError(f"{where} must be a list of 3 numbers, got {value!r}")
-                gains[name] = tuple(number_(f"{where}[{i}]", v) for i, v in enumerate(value))
-            else:
-                gains[name] = number_(where, value)
-        tuned = TunedGains(number, gains)
-        for case in SAME_CONTROLLER[number]:  # every case it reaches, checked as built
-            paper_case(case, **gains_for(case, tuned))
-    except ValueError as err:
-        message = str(err)
-        raise ValueError(message if message.startswith(path) else f"{path}: {message}") from None
-    return tuned

@@ -146,7 +146,10 @@ def make_variants(
     if config.scene.vehicle is not None:  # trimmed for the arm where the path starts
         start = config.scene.reference(arm, config.sim).q[0]
         vehicle = config.scene.vehicle.vehicle(arm, start)
-        station = jax.tree.map(np.asarray, config.scene.vehicle.gains(arm, vehicle))
+        station = config.scene.vehicle.gains(arm, vehicle)
+        if gains is not None and gains.station is not None:  # tuned beside the arm's
+            station = station._replace(**{k: np.asarray(v) for k, v in gains.station.items()})
+        station = jax.tree.map(lambda x: np.asarray(x, dtype), station)
         vehicle = jax.tree.map(np.asarray, vehicle)
     return Variants(config, int(seed), samples, base, arm, gains, vehicle, station)
 
