@@ -9,14 +9,16 @@ dataclass of settings, a static argument of `jit`); its `params` (gains, limits)
 pytree of arrays, traced: vmap them over variants and differentiate through them. Its
 state is a pytree too, typically a NamedTuple.
 
-The loop (`jaxarm.sim`'s vehicle loop) calls, at every evaluation of its vector field,
+A loop (`jaxarm.sim`'s, for the station keeper) calls, at every evaluation of its vector field,
 
     command = controller.output(params, state, measurement, reference, t)
     d_state = controller.rates(params, state, measurement, reference, t)
 
 and integrates d_state with the plant's derivative by the same solver step. Both take the
 same arguments so that a controller computes its error once and JAX's common-subexpression
-elimination shares it.
+elimination shares it. A controller may offer the two at once: the fixed-base and the
+arm-on-vehicle loops call `SlidingModeArm.step`, whose command and rates come from one
+surface and one evaluation of its model.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ from ._cases import Case
 from ._wavelet import Wavelet, adaptation, output
 
 if TYPE_CHECKING:
+    from ._sliding_mode import ArmControllerState
     from ._state import LoopState
 
 
@@ -29,9 +30,9 @@ class Surface(NamedTuple):
         s: (n,) sliding variable s = s_c + c₃ ∫ sig(s_c)^α₃.
         qd_r: (n,) reference velocity θ̇_r = θ̇ - s.
         qdd_r: (n,) reference acceleration θ̈_r.
-        d_error: (n,) sig(θ_e)^α₁, the integrand of `LoopState.int_error`.
-        d_rate: (n,) sig(θ̇_e)^α₂, the integrand of `LoopState.int_rate`.
-        d_surface: (n,) sig(s_c)^α₃, the integrand of `LoopState.int_surface`.
+        d_error: (n,) sig(θ_e)^α₁, the integrand of `ArmControllerState.int_error`.
+        d_rate: (n,) sig(θ̇_e)^α₂, the integrand of `ArmControllerState.int_rate`.
+        d_surface: (n,) sig(s_c)^α₃, the integrand of `ArmControllerState.int_surface`.
     """
 
     s: jax.Array
@@ -48,7 +49,7 @@ def surface(case: Case, smoothing: Smoothing | None, state: LoopState, t, desire
     Args:
         case: gains and switches.
         smoothing: None for the laws as printed; else sig(x)^α smoothed (tuning).
-        state: the loop state.
+        state: the loop state (the joints q, q̇ and the controller's surface integrals).
         t: time, s.
         desired: (θ_d, θ̇_d, θ̈_d), each (n,).
         fs0: (n,) f_s(0) = θ̇_e(0) + c₀ θ_e(0).
@@ -71,7 +72,11 @@ def surface(case: Case, smoothing: Smoothing | None, state: LoopState, t, desire
 
 
 def control_torque(
-    case: Case, smoothing: Smoothing | None, terms: PlantTerms, state: LoopState, sf: Surface
+    case: Case,
+    smoothing: Smoothing | None,
+    terms: PlantTerms,
+    state: ArmControllerState,
+    sf: Surface,
 ) -> jax.Array:
     """(n,) τ of law (24); with use_network = 0, k_r = 0 and eps_r > 0 it is law (13).
 
@@ -79,7 +84,7 @@ def control_torque(
         case: gains, switches and the nominal-model scalings.
         smoothing: None for sat as printed; else tanh everywhere (tuning).
         terms: the controller's model terms at (θ, θ̇, θ̇_r).
-        state: the loop state (δ̂_r, the network, F̂).
+        state: the controller's state (δ̂_r, the network, F̂; a `LoopState` reads the same).
         sf: the surface.
     """
     g, n = case.gains, case.nominal
@@ -94,8 +99,11 @@ def control_torque(
     return model - f_hat - g.k_r * sf.s - robust - terms.joint_torque(state.force)
 
 
-def velocity_gain(case: Case, smoothing: Smoothing | None, state: LoopState, s) -> jax.Array:
-    """(n,) d with ∂τ/∂q̇ ≈ -diag(d): the stiff velocity feedback of laws (13) and (24).
+def velocity_gain(
+    case: Case, smoothing: Smoothing | None, state: ArmControllerState, s
+) -> jax.Array:
+    """(n,) d with ∂τ/∂q̇ ≈ -diag(d): the stiff velocity feedback of laws (13) and (24), at
+    the controller's state (its δ̂_r) and the sliding variable s.
 
     s moves one for one with q̇, and law (24) feeds it back through k_r s and
     (ε_r + δ̂_r) sat(s/η_p), whose slope inside the boundary layer is up to 1/η_p: the
@@ -127,7 +135,7 @@ class AdaptiveRates(NamedTuple):
 
 
 def adaptive_rates(
-    case: Case, smoothing: Smoothing | None, terms: PlantTerms, state: LoopState, s
+    case: Case, smoothing: Smoothing | None, terms: PlantTerms, state: ArmControllerState, s
 ) -> AdaptiveRates:
     """The adaptive laws (25)-(27), (31) with its dead zone, and the force estimator (14).
 
@@ -136,7 +144,7 @@ def adaptive_rates(
         smoothing: None for the dead zone and ‖s‖₁ as printed; else a smooth |s| and a
             sigmoid edge for the dead zone's jump (tuning).
         terms: the controller's model terms (its Jacobian).
-        state: the loop state.
+        state: the controller's state (δ̂_r, the network; a `LoopState` reads the same).
         s: (n,) the sliding variable.
     """
     g = case.gains

@@ -9,10 +9,10 @@ estimation) as a `Controller`: the state they own is theirs, apart from the plan
     command      τ (n,)
 
 `SlidingModeArm.step` computes the command and the state's rates together (the surface and
-the model's terms once); `output` and `rates` are its two halves. The fixed-base loop
-(`jaxarm.sim.simulate`) keeps these fields inside `LoopState` for its public records and
-metrics; the arm-on-vehicle loop carries them as this controller's own state beside the
-station keeper's.
+the model's terms once); `output` and `rates` are its two halves. Both loops evaluate the
+controller through `step` and carry its state as its own: the fixed-base loop
+(`jaxarm.sim.simulate`) beside the joints in `LoopState` (`LoopState.controller`), the
+arm-on-vehicle loop beside the vehicle's states and the station keeper's.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class ArmParams(NamedTuple):
 
 class ArmControllerState(NamedTuple):
     """What the controller integrates: ∫ sig(θ_e)^α₁, ∫ sig(θ̇_e)^α₂, ∫ sig(s_c)^α₃ (each
-    (n,)), the wavelet network, δ̂_r () and F̂ (3,): `LoopState` less the joints."""
+    (n,)), the wavelet network, δ̂_r () and F̂ (3,): `LoopState.controller`."""
 
     int_error: jax.Array
     int_rate: jax.Array
@@ -49,17 +49,6 @@ class ArmControllerState(NamedTuple):
     net: Wavelet
     delta: jax.Array
     force: jax.Array
-
-    @classmethod
-    def of(cls, state: LoopState) -> ArmControllerState:
-        """The controller's part of a `LoopState`."""
-        return cls(state.int_error, state.int_rate, state.int_surface, state.net, state.delta,
-                   state.force)  # fmt: skip
-
-    def with_joints(self, q: jax.Array, qd: jax.Array) -> LoopState:
-        """The `LoopState` of these estimates at joints (q, q̇)."""
-        return LoopState(q, qd, self.int_error, self.int_rate, self.int_surface, self.net,
-                         self.delta, self.force)  # fmt: skip
 
 
 class ArmMeasurement(NamedTuple):
@@ -113,15 +102,17 @@ class SlidingModeArm:
 
     def step(self, params: ArmParams, state: ArmControllerState, measurement: ArmMeasurement,
              reference, t) -> ArmStep:  # fmt: skip
+        """The command and the state's rates at t, from one surface and one evaluation of
+        the measurement's model."""
         case, smoothing = params.case, self.smoothing
-        loop_state = state.with_joints(measurement.q, measurement.qd)
+        joints = LoopState(measurement.q, measurement.qd, state)  # what the surface reads
         with jax.named_scope("surface"):
-            sf = surface(case, smoothing, loop_state, t, reference, params.fs0)
+            sf = surface(case, smoothing, joints, t, reference, params.fs0)
         model = measurement.model(sf.qd_r, t)
         with jax.named_scope("control_law"):
-            tau = control_torque(case, smoothing, model, loop_state, sf)
+            tau = control_torque(case, smoothing, model, state, sf)
         with jax.named_scope("adaptive_laws"):
-            adapted = adaptive_rates(case, smoothing, model, loop_state, sf.s)
+            adapted = adaptive_rates(case, smoothing, model, state, sf.s)
         rates = ArmControllerState(sf.d_error, sf.d_rate, sf.d_surface, adapted.net,
                                    adapted.delta, adapted.force)  # fmt: skip
         return ArmStep(tau, rates, sf, model)

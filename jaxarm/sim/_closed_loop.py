@@ -2,9 +2,9 @@
 
 Three kinds of data stay apart: `SimConfig` is static (it shapes the scan); `Arm`, `Case`
 and `Reference` are traced parameters (vmap and differentiate them); `LoopState` is what
-evolves. The controller is `jaxarm.control` (`_laws`), the metrics `sim._metrics`, how the
-loop advances between two records `sim._stepping`, a batch `sim._batch`; this module
-composes them with the plant.
+evolves: the joints and the controller's own state. The controller is `jaxarm.control`'s
+`SlidingModeArm` (a `Controller`), the metrics `sim._metrics`, how the loop advances between
+two records `sim._stepping`, a batch `sim._batch`; this module composes them with the plant.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from ..base._carry import zeros_like_carry
 from ..base._compile import lazy_jit
 from ..base._dtypes import check_dtypes
 from ..control._cases import Case, check_case
-from ..control._laws import adaptive_rates, control_torque, surface, velocity_gain
+from ..control._laws import velocity_gain
 from ..control._sliding_mode import ArmMeasurement, ArmParams, SlidingModeArm
 from ..control._state import LoopState
 from ..physics._arm import Arm
@@ -93,29 +93,22 @@ def _loop_dynamics(
     (`VectorField.linearly_implicit_with_rate`; ẋ's q̈ one more solve, of M + M_A)."""
     t, desired = inputs.t, inputs.desired
     smoothing = config.active_smoothing
-    with jax.named_scope("surface"):
-        sf = surface(case, smoothing, state, t, desired, fs0)
-    terms = plant(state.q, state.qd, sf.qd_r, t)
-    # Without an arm of its own, the controller models the plant in still water.
-    model_terms = terms.still_water() if model is None else model(state.q, state.qd, sf.qd_r, t)
-    with jax.named_scope("control_law"):
-        tau = control_torque(case, smoothing, model_terms, state, sf)
+    measured, plant_pass = _measurement(plant, model, state)
+    arm_step = SlidingModeArm(smoothing).step(ArmParams(case, fs0), state.controller, measured,
+                                              desired, t)  # fmt: skip
+    tau, sf, terms = arm_step.tau, arm_step.surface, plant_pass[0]
     tau_d, f_ext = case.disturbance.at(t)  # the signals keep the value at t itself
     damping, drive = None, tau
     if implicit is not None:
         shift, prior = implicit
-        damping = shift * velocity_gain(case, smoothing, state, sf.s)
+        damping = shift * velocity_gain(case, smoothing, state.controller, sf.s)
         drive = tau + matvec(terms.mass + terms.added_mass, prior.qd)
     if inputs.right is not None:  # the plant integrates from t on: the limit from the right
         disturbance = case.disturbance.at(t, right_limit=inputs.right)
     else:
         disturbance = (tau_d, f_ext)
     qdd = acceleration(terms, drive, *disturbance, damping=damping)
-    with jax.named_scope("adaptive_laws"):
-        rates = adaptive_rates(case, smoothing, model_terms, state, sf.s)
-    derivative = LoopState(
-        state.qd, qdd, sf.d_error, sf.d_rate, sf.d_surface, rates.net, rates.delta, rates.force
-    )
+    derivative = LoopState(state.qd, qdd, arm_step.rates)
     signals = Signals(tau, sf.s, f_ext, terms.position)
     if implicit is None:
         return derivative, signals
@@ -124,6 +117,21 @@ def _loop_dynamics(
         return solved, signals
     rate = derivative._replace(qd=acceleration(terms, tau, *disturbance))
     return (solved, rate), signals
+
+
+def _measurement(plant, model, state: LoopState):
+    """What the controller measures at `state`, and a list its model fills with the plant's
+    terms at (q, q̇, q̇_r, t): the loop's plant pass. Without an arm of its own (`model`
+    None) the controller models the plant in still water, and that one pass serves both;
+    with one, its model is a pass of its own, after the plant's."""
+
+    def believed(qd_r, t):
+        terms = plant(state.q, state.qd, qd_r, t)
+        plant_pass.append(terms)
+        return terms.still_water() if model is None else model(state.q, state.qd, qd_r, t)
+
+    plant_pass: list[PlantTerms] = []
+    return ArmMeasurement(state.q, state.qd, believed), plant_pass
 
 
 def _plus(a, b):
@@ -135,13 +143,13 @@ def _held_dynamics(
     with_rate: bool = False,
 ):  # fmt: skip
     """(d state/dt, Signals) between two samples: the plant under the held torque and the
-    disturbance at u (see `loop_dynamics`); the controller's states move at their held
+    disturbance at u (see `loop_dynamics`); the controller's state moves at its held
     rates. With `implicit` = (shift, prior), a stage of `ros2_step` with J = 0 (the held
     torque feeds nothing back): ẋ + prior; with `with_rate` too, (ẋ + prior, ẋ)."""
     terms = plant(state.q, state.qd, None, u.t)
     right = False if u.right is None else u.right
     qdd = acceleration(terms, held.tau, *case.disturbance.at(u.t, right_limit=right))
-    derivative = held.rates._replace(q=state.qd, qd=qdd)
+    derivative = LoopState(state.qd, qdd, held.rates)
     if implicit is None:
         return derivative, held.signals
     solved = _plus(derivative, implicit[1])
@@ -167,7 +175,7 @@ def initial_state(arm: Arm, case: Case, reference: Reference) -> LoopState:
     params = ArmParams(case, None)  # nor f_s(0)
     desired0 = (reference.q[0], reference.qd[0], reference.qdd[0])
     estimates = SlidingModeArm().init(params, measured, desired0)
-    return estimates.with_joints(start.q, zeros)
+    return LoopState(start.q, zeros, estimates)
 
 
 def check_joint_counts(arm: Arm, case: Case, reference: Reference, model_arm: Arm | None) -> None:
@@ -299,14 +307,14 @@ def _sample(case: Case, reference: Reference, config: SimConfig, acc, state, sig
     error = signals.position - reference.position[k]
     return _metrics.accumulate(
         acc, config.active_smoothing, config.settle_tolerance, case.disturbance.onset,
-        reference.time[k], error, signals.f_ext - state.force, signals.tau,
+        reference.time[k], error, signals.f_ext - state.controller.force, signals.tau,
     )  # fmt: skip
 
 
 def _record(reference: Reference, state: LoopState, signals: Signals, k) -> Records:
     return Records(
         reference.time[k], signals.position, reference.position[k], signals.f_ext,
-        state.force, signals.tau, signals.surface, state.delta,
+        state.controller.force, signals.tau, signals.surface, state.controller.delta,
     )  # fmt: skip
 
 

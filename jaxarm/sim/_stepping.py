@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from ..control._cases import Case
+from ..control._sliding_mode import ArmControllerState
 from ..control._state import LoopState
 from ._config import SimConfig
 from ._interpolate import desired_at
@@ -52,13 +53,13 @@ class Held(NamedTuple):
 
     Attributes:
         tau: (n,) the torque, held.
-        rates: `LoopState` derivative at the sample; its controller fields (the
-            surface integrals, network, δ̂_r, F̂) are held, its q, q̇ fields unused.
+        rates: the controller's state's rates at the sample (`ArmControllerState`: the
+            surface integrals, network, δ̂_r, F̂), held.
         signals: the loop's `Signals` at the sample.
     """
 
     tau: jax.Array
-    rates: LoopState
+    rates: ArmControllerState
     signals: Signals
 
 
@@ -72,7 +73,7 @@ class _Sampled(NamedTuple):
 def _hold(sample: Callable, u, state) -> Held:
     """The controller's outputs at one sample instant, to hold until the next."""
     rates, signals = sample(u, state)
-    return Held(signals.tau, rates, signals)
+    return Held(signals.tau, rates.controller, signals)
 
 
 def _record_grid(reference: Reference, config: SimConfig, x, offset):

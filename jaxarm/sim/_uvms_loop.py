@@ -282,7 +282,7 @@ def simulate_uvms(
     twist0 = zeros_like_carry(jnp.zeros(6, dtype))
     x0 = UvmsState(
         arm_state0.q, arm_state0.qd, start.position, start.quaternion, twist0,
-        zeros_like_carry(vehicle.thrusters.max_thrust), ArmControllerState.of(arm_state0),
+        zeros_like_carry(vehicle.thrusters.max_thrust), arm_state0.controller,
         _PID.init(gains, VehicleMeasurement(start.position, start.quaternion, twist0), start),
         jnp.zeros(3, dtype),
     )  # fmt: skip
