@@ -15,6 +15,10 @@ SUITE_XLA_FLAGS = FAST_COMPILE_FLAGS
 # program with LLVM's optimisations back on (`jax.jit(..., compiler_options=RUN_FAST)`):
 # at -O0 the paper's 400 s batch runs twice as long as it takes to compile optimised.
 RUN_FAST = {"xla_backend_optimization_level": 3, "xla_cpu_use_fusion_emitters": False}
+# XLA's own defaults, what a user's program compiles with (the suite's flags override them):
+# for the tests of two programs computing the same numbers bit for bit, which holds under
+# these options but not at -O0 with the classic emitters (they split the fusions apart).
+USER_COMPILE = {"xla_backend_optimization_level": 3, "xla_cpu_use_fusion_emitters": True}
 
 
 def tree_allclose(actual, expected, *, rtol=1e-7, atol=0.0, equal_nan=True) -> None:

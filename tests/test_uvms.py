@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import CompileEvents
+from helpers import USER_COMPILE, CompileEvents
 from jax.scipy.spatial.transform import Rotation
 
 import jaxarm as ja
@@ -116,28 +116,37 @@ WHEN = 7.3  # s, the time the varying current is taken at
 
 def test_a_held_base_is_the_fixed_base_arm(arm, varying_arm, hull, thrusters):
     """Base at the world's origin and axes, at rest, mounted at the identity: the joint
-    block of M + M_A and the joint rows of every term of the bias are the fixed-base
-    plant's (mass + added_mass; coriolis, gravity, buoyancy, drag, added_mass_velocity),
-    in still water and in a current that varies in time and with depth (the links' added
-    mass on their own twist there, as the fixed-base plant has it: "ignored").
+    block of M and of M_A and the joint rows of every term of the bias are the fixed-base
+    plant's (mass, added_mass; coriolis, gravity, buoyancy, drag, added_mass_velocity), bit
+    for bit, in still water and in a current that varies in time and with depth (the links'
+    added mass on their own twist there, as the fixed-base plant has it: "ignored").
 
     The system's sweep is the fixed-base plant's, the same operations on the same numbers;
-    XLA fuses the two programs differently, which leaves some elements an ulp or a few
-    apart (measured: at most 3.2e-16 of the largest entry; in some compilations none)."""
+    both programs are compiled as a user's are (XLA's defaults): the suite's -O0 with the
+    classic emitters splits their fusions differently, and leaves some elements an ulp
+    apart."""
     vehicle = jv.make_vehicle(hull, thrusters=thrusters)
     q, v = random_states(STATES, seed=1, held=True)
     for water, reading in ((arm, "relative"), (varying_arm, "ignored")):
-        fixed = jax.tree.map(np.asarray, _fixed_plant(water, q[:, 7:], v[:, 6:], WHEN))
-        terms = terms_of(water, vehicle, q, v, WHEN, added_mass_current=reading)
-        error = relative_error(terms["inertia"][:, 6:, 6:], fixed.mass + fixed.added_mass)
-        assert error < TOLERANCE, error
+        fixed = jax.tree.map(np.asarray, _user_fixed_plant(water, q[:, 7:], v[:, 6:], WHEN))
+        terms = jax.tree.map(np.asarray, _user_terms(water, vehicle, q, v, WHEN, reading))
+        np.testing.assert_array_equal(terms.mass[:, 6:, 6:], fixed.mass)
+        np.testing.assert_array_equal(terms.added_mass[:, 6:, 6:], fixed.added_mass)
         for name in ("coriolis", "gravity", "buoyancy", "drag", "added_mass_velocity"):
-            error = relative_error(terms[name][:, 6:], getattr(fixed, name))
-            assert error < TOLERANCE, (name, error)
-        bias = fixed.coriolis + fixed.gravity + fixed.buoyancy + fixed.drag
-        error = relative_error(terms["bias"][:, 6:], bias + fixed.added_mass_velocity)
-        assert error < TOLERANCE, error
+            np.testing.assert_array_equal(getattr(terms, name)[:, 6:], getattr(fixed, name),
+                                          err_msg=name)  # fmt: skip
         assert np.abs(fixed.drag).max() > 1e3 and np.abs(fixed.buoyancy).max() > 1e3
+
+
+@functools.partial(jax.jit, static_argnums=5, compiler_options=USER_COMPILE)
+def _user_terms(arm, vehicle, q, v, t, added_mass_current):
+    one = lambda q, v: jv.uvms_terms(arm, vehicle, q, v, t, added_mass_current=added_mass_current)
+    return jax.vmap(one)(q, v)
+
+
+@functools.partial(jax.jit, compiler_options=USER_COMPILE)
+def _user_fixed_plant(arm, theta, rates, t):
+    return jax.vmap(lambda a, b: ja.plant_terms(arm, a, b, None, t))(theta, rates)
 
 
 # ---------------------------------------------------------------------- without water

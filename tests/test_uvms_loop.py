@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import USER_COMPILE
 
 import jaxarm as ja
 from jaxarm import vehicle as jv
@@ -32,19 +33,32 @@ def still_system(arm):
 
 
 def test_a_held_vehicle_is_the_fixed_base_loop(arm, still_system):
-    """Held ideally still, the whole system's joint rows are the fixed-base plant's (to
-    rounding: tests/test_uvms.py), so the closed loop tracks as the fixed-base loop does,
-    disturbances included (τ_d on the joints, F_ext through the arm's Jacobian)."""
+    """Held ideally still, the vehicle is a fixed base: the joints move by the fixed-base
+    plant's pass under the same controller, so the closed loop is the fixed-base loop bit
+    for bit, disturbances included (τ_d on the joints, F_ext through the arm's Jacobian):
+    every record and every metric. (The whole system's own joint rows at a held state agree
+    with that pass to rounding: tests/test_uvms.py.)"""
     vehicle, sim, reference, cases, gains = still_system
     held = ja.sim.UvmsConfig(sim=sim, vehicle_motion="held")
-    out = ja.sim.simulate_uvms_batch(arm, vehicle, cases, reference, gains, held)
-    fixed = ja.simulate_batch(arm, cases, reference, sim)
-    np.testing.assert_allclose(out.records.tool, fixed.records.position, atol=1e-9, rtol=0)
-    np.testing.assert_allclose(out.records.tau, fixed.records.tau, rtol=1e-9, atol=1e-6)
+    # both programs as a user compiles them (the suite's -O0 splits their fusions apart,
+    # and the two then round an ulp apart here and there)
+    on_vehicle = jax.jit(lambda *a: ja.sim.vmap_simulate_uvms(False, False)(*a, held, None),
+                         compiler_options=USER_COMPILE)  # fmt: skip
+    fixed_base = jax.jit(lambda *a: ja.vmap_simulate(False)(*a, sim, None, None),
+                         compiler_options=USER_COMPILE)  # fmt: skip
+    out = on_vehicle(arm, vehicle, cases, reference, gains)
+    fixed = fixed_base(arm, cases, reference)
+    for mine, theirs in (("tool", "position"), ("tau", "tau"), ("f_hat", "f_hat"),
+                         ("f_ext", "f_ext"), ("desired", "desired")):  # fmt: skip
+        np.testing.assert_array_equal(getattr(out.records, mine), getattr(fixed.records, theirs),
+                                      err_msg=mine)  # fmt: skip
+    for field in ja.Metrics._fields:
+        np.testing.assert_array_equal(getattr(out.metrics, field), getattr(fixed.metrics, field),
+                                      err_msg=field)  # fmt: skip
     assert float(out.metrics.vehicle_offset_max[0]) == 0.0
     # mounted off CO, the path moves with frame 0: the same errors (the same program)
     raised = vehicle._replace(mount_offset=jnp.asarray([0.2, -0.1, 0.9]))
-    moved = ja.sim.simulate_uvms_batch(arm, raised, cases, reference, gains, held)
+    moved = on_vehicle(arm, raised, cases, reference, gains)
     error = np.linalg.norm(np.asarray(moved.records.tool - moved.records.desired), axis=-1)
     fixed_error = np.linalg.norm(
         np.asarray(fixed.records.position - fixed.records.desired), axis=-1

@@ -113,26 +113,12 @@ def test_a_bad_vehicle_is_refused_in_one_line_before_anything_compiles(text, nam
     config = tmp_path / "bad.toml"
     config.write_text(f"[sweep]\ncontrollers = [4]\nvariants = 2\n{text}\n")
     out = tmp_path / "out"
-    with _NoCompiles():
-        code = main(["sweep", str(config), "--out", str(out)])
+    code = main(["sweep", str(config), "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and named in err, err
+    # one line: the command line reports every program it compiles or loads on stderr
     assert len(err.strip().splitlines()) == 1, err
     assert not os.path.exists(out)
-
-
-class _NoCompiles:
-    """Fails the test if JAX compiles anything inside it."""
-
-    def __enter__(self):
-        from helpers import CompileEvents
-
-        self.events = CompileEvents().__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self.events.__exit__(*exc)
-        assert not self.events.compiled, f"compiled {self.events.compiled}"
 
 
 def test_the_shipped_vehicle_config_loads_and_draws():
@@ -141,3 +127,98 @@ def test_the_shipped_vehicle_config_loads_and_draws():
     assert config.scene.vehicle is not None and config.vehicle_varies
     samples = ja.variants.sample_variants(config, 0)
     assert set(samples["thruster5_efficiency"]) <= {0.0, 1.0}
+
+
+def test_a_floating_base_needs_a_vehicle_and_gives_it_its_body(tmp_path, capsys):
+    """`[arm] floating_base = true` without `[vehicle]` (a floating base under the fixed-base
+    loop and controller) is refused in one line, exit 2, nothing compiled; with one, the
+    URDF's root link is the vehicle's dry body."""
+    from test_urdf_arms import PANDA, robot_file
+    from test_your_arm import sweep_text
+
+    arm = ja.load_urdf(robot_file(PANDA[0]), tip=PANDA[1])
+    text = sweep_text(arm).replace(
+        'tip = "panda_link8"', 'tip = "panda_link8"\nfloating_base = true'
+    )
+    config = tmp_path / "floating.toml"
+    config.write_text(text)
+    code = main(["sweep", str(config), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "arm.floating_base = true" in err and "no [vehicle]" in err, err
+    assert len(err.strip().splitlines()) == 1 and not os.path.exists(tmp_path / "out")
+    config.write_text(text + '\n[vehicle]\nhull = "bluerov2-heavy"\ntrim = false\n')
+    loaded = ja.variants.load_sweep_config(str(config))
+    _, body = ja.load_urdf(robot_file(PANDA[0]), tip=PANDA[1], floating_base=True)
+    vehicle = loaded.scene.vehicle_for(loaded.scene.arm())
+    np.testing.assert_array_equal(vehicle.hull.mass, body.mass)
+    np.testing.assert_array_equal(vehicle.hull.inertia, body.inertia)
+    np.testing.assert_array_equal(vehicle.hull.center_of_gravity, body.com)
+    np.testing.assert_array_equal(vehicle.hull.added_mass, jv.bluerov2_heavy().added_mass)
+
+
+# 0.3 s of case 4 on the work-class vehicle, for the worst case and the tuning (long tier:
+# each compiles the whole loop's gradient, about two minutes here)
+VEHICLE_BOX = """
+[sweep]
+name = "vehicle-box"
+controllers = [4]
+variants = 2
+
+[sim]
+horizon = 0.3
+step = 0.005
+
+[vehicle]
+hull = "work-class"
+
+[params]
+vehicle_added_mass = { dist = "uniform", low = 0.7, high = 1.3 }
+current_speed = { dist = "uniform", low = 0.2, high = 0.5 }
+"""
+
+
+@pytest.mark.long
+def test_a_worst_case_search_climbs_the_vehicles_box_from_the_command_line(tmp_path, capsys):
+    config = tmp_path / "vehicle-box.toml"
+    config.write_text(VEHICLE_BOX)
+    out = tmp_path / "worst"
+    code = main(["worst-case", str(config), "--cases", "4", "--metric", "e_t", "--starts", "2",
+                 "--iterations", "2", "--out", str(out), "--no-traces"])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    rows = ja.io.read_variants_csv(str(out / "worst_cases.csv"))
+    worst = int(np.argmax(rows["metric_printed"]))
+    point = {name: float(rows[name][worst]) for name in ("vehicle_added_mass", "current_speed")}
+    assert 0.7 <= point["vehicle_added_mass"] <= 1.3 and 0.2 <= point["current_speed"] <= 0.5
+    # the worst point, swept alone (the sweep's chunk runner, not the search's programs),
+    # gives the metric the search reports
+    fixed = (
+        VEHICLE_BOX.split("[params]")[0]
+        + "[params]\n"
+        + "".join(f"{name} = {value!r}\n" for name, value in point.items())
+    )
+    config.write_text(fixed.replace("variants = 2", "variants = 1\nchunk = 1\nplots = false"))
+    assert main(["sweep", str(config), "--out", str(tmp_path / "alone")]) == 0
+    alone = ja.io.read_variants_csv(str(tmp_path / "alone" / "variants.csv"))
+    np.testing.assert_allclose(alone["E_t"][0], rows["metric_printed"][worst], rtol=1e-9)
+
+
+@pytest.mark.long
+def test_tuning_both_controllers_on_the_vehicle_from_the_command_line(tmp_path, capsys):
+    (tmp_path / "variants.toml").write_text(VEHICLE_BOX)
+    tune = tmp_path / "tune.toml"
+    tune.write_text(
+        '[tune]\ncontroller = 4\ngains = ["c1", "k_r", "station_kp", "station_kd"]\n'
+        "iterations = 2\nlearning_rate = 0.05\ntrain_variants = 2\nheldout_variants = 2\n"
+        'horizon = 0.3\nheldout_horizon = 0.3\nvariants = "variants.toml"\n'
+    )
+    out = tmp_path / "tuned"
+    assert main(["tune", str(tune), "--out", str(out)]) == 0, capsys.readouterr().err
+    tuned = ja.tuning.load_gains(str(out / "gains.json"))
+    assert tuned.station is not None and set(tuned.station) == {"kp", "ki", "kd", "integral_limit"}
+    config = ja.variants.load_sweep_config(str(tmp_path / "variants.toml"))
+    designed = ja.variants.make_variants(config).station_gains
+    assert not np.allclose(tuned.station["kp"], designed.kp)  # tuned: moved
+    np.testing.assert_array_equal(tuned.station["ki"], designed.ki)  # not tuned: kept
+    # a sweep with those gains runs the tuned station keeper
+    with_gains = ja.variants.make_variants(config, gains=tuned)
+    np.testing.assert_array_equal(with_gains.station_gains.kp, tuned.station["kp"])

@@ -49,8 +49,7 @@ from ..control._station_keeping import (
     VehicleMeasurement,
 )
 from ..physics._arm import Arm
-from ..physics._linalg import cholesky_solve
-from ..physics._terms import plant_for
+from ..physics._terms import acceleration, plant_for
 from ..physics.spatial import cross
 from ..vehicle import (
     Vehicle,
@@ -177,18 +176,27 @@ def uvms_field(
     believed_base = fixed_base if model_arm is None else plant_for(sim.dynamics)(model_arm)
     held = config.vehicle_motion is VehicleMotion.HELD
     aware = config.arm_model is ArmModel.VEHICLE_AWARE
+    # Held ideally still, the vehicle is a fixed base: the joints move by the fixed-base
+    # plant's pass, and the whole system's is needed only for what an aware model knows.
+    system = not held or aware
 
     def derivative(u: Instant, x: UvmsState):
         t, desired = u.t, u.desired
         q = jnp.concatenate([x.position, x.quaternion, x.joints])
         v = jnp.concatenate([x.twist, x.joint_rates])
-        with jax.named_scope("uvms_terms"):
-            terms = uvms_terms(arm, vehicle, q, v, t, added_mass_current=config.added_mass_current)
+        terms = None
+        if system:
+            with jax.named_scope("uvms_terms"):
+                terms = uvms_terms(arm, vehicle, q, v, t,
+                                   added_mass_current=config.added_mass_current)  # fmt: skip
+        plant_pass = []  # the plant's fixed-base terms, when the model's pass is the plant's
 
         def model(qd_r, t):
             """What the arm's controller believes at the measured joints (its frame-0
             kinematics, the position and Jacobian, are the plant's own)."""
             fixed = believed_base(x.joints, x.joint_rates, qd_r, t)
+            if model_arm is None:
+                plant_pass.append(fixed)
             believed = fixed.still_water()
             if aware:  # the vehicle's effect on the joints, at the measured state
                 own = fixed if model_arm is None else fixed_base(x.joints, x.joint_rates, qd_r, t)
@@ -220,12 +228,13 @@ def uvms_field(
         allocation = allocate(layout, wrench)
         thrust_dot = thrust_rate(allocation.thrust, x.thrust, layout.time_constant,
                                  layout.dead_band, layout.efficiency)  # fmt: skip
-        drive = tau - tau_d + on_joints
-        if held:  # the vehicle ideally still: its rows constrained, the joints' block alone
-            wrench_on = terms.bias[6:]
-            qdd = cholesky_solve(terms.inertia[6:, 6:], drive - wrench_on)
+        if held:  # the vehicle ideally still: the arm on a fixed base, as `simulate` runs it
+            own = plant_pass[0] if plant_pass else fixed_base(x.joints, x.joint_rates,
+                                                              arm_step.surface.qd_r, t)  # fmt: skip
+            qdd = acceleration(own, tau, tau_d, vehicle.mount_rotation.T @ f_base)
             v_dot = jnp.concatenate([jnp.zeros(6, qdd.dtype) + 0 * x.twist, qdd])
         else:
+            drive = tau - tau_d + on_joints
             v_dot = uvms_acceleration(terms, drive, on_vehicle, thrusters=layout, thrust=x.thrust)
         twist_dot = v_dot[:6]
         position_dot = rotation @ x.twist[:3]

@@ -268,8 +268,15 @@ def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:
         raise ValueError("sweep.variants is missing (it may be left out only for a grid)")
     check_sweep(variants, variants * len(controllers), len(params))
     scene = parse_scene(data, source)
+    if scene.floating_base and "vehicle" not in data:
+        raise ValueError(
+            "arm.floating_base = true puts the arm on a free-floating body, and the config "
+            "has no [vehicle]: the fixed-base loop and its controller need a fixed base; give "
+            "a [vehicle] table (its water, thrusters and station keeping)"
+        )
     if "vehicle" in data:
-        scene = scene._replace(vehicle=parse_vehicle(data["vehicle"], scene.arm(), sim_config))
+        vehicle = parse_vehicle(data["vehicle"], scene.arm(), sim_config, scene.floating_body())
+        scene = scene._replace(vehicle=vehicle)
     check_vehicle_params(params, scene.vehicle)
     return SweepConfig(name, controllers, variants, chunk, plots, sim_config, params, scene)
 

@@ -6,6 +6,8 @@ may name an arm and a path::
     [arm]                                  # default: the paper's arm
     urdf = "panda.urdf"                    # relative to the config file
     tip = "panda_link8"
+    floating_base = false                  # true: the URDF's root link is the vehicle's
+                                           # body (its mass, CG, inertia); needs [vehicle]
     cylinders = { panda_link4 = [{ start = [0, 0, -0.1], end = [0, 0, 0.1], diameter = 0.1 }] }
 
     [path]                                 # default: the paper's ABCDEFGHI
@@ -42,7 +44,7 @@ from ..sim._segments import make_path
 from ._validate import unknown
 from ._vehicle_scene import VehicleScene
 
-ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics")
+ARM_KEYS = ("urdf", "tip", "base", "cylinders", "hydrodynamics", "floating_base")
 PATH_KEYS = ("segments", "rotation", "initial_position", "initial_guess_deg")
 FREE_ROTATION = "free"  # [path].rotation: the orientation left free, the position tracked
 _CYLINDER_KEYS = ("start", "end", "diameter")
@@ -55,7 +57,8 @@ class Scene(NamedTuple):
 
     Attributes:
         urdf: absolute path of the arm's URDF, or None.
-        arm_options: `load_urdf` keywords (tip, base, cylinders, hydrodynamics).
+        arm_options: `load_urdf` keywords (tip, base, cylinders, hydrodynamics; and
+            floating_base: the URDF's root link the vehicle's dry body).
         segments: `make_path` segments, or None.
         path_options: `make_reference` keywords (rotation, initial_position,
             initial_guess_deg).
@@ -78,7 +81,22 @@ class Scene(NamedTuple):
         """The plant's nominal arm."""
         if self.urdf is None:
             return paper_arm(dtype=dtype)
-        return _load(self.urdf, self.arm_options, dtype)
+        loaded = _load(self.urdf, self.arm_options, dtype)
+        return loaded[0] if self.floating_base else loaded
+
+    @property
+    def floating_base(self) -> bool:
+        """Whether the URDF's root link is the vehicle's body (`[arm] floating_base`)."""
+        return bool((self.arm_options or {}).get("floating_base", False))
+
+    def floating_body(self, dtype=None):
+        """The URDF's root link as a `FloatingBase` (`[arm] floating_base`), or None."""
+        return _load(self.urdf, self.arm_options, dtype)[1] if self.floating_base else None
+
+    def vehicle_for(self, arm: Arm, joints=None, trim: bool | None = None):
+        """The study's nominal `Vehicle` for `arm` (`VehicleScene.vehicle`), its dry body
+        the URDF's root link's when the arm has a floating base."""
+        return self.vehicle.vehicle(arm, joints, trim, body=self.floating_body(arm.dtype))
 
     def reference(self, arm: Arm, sim: SimConfig) -> Reference:
         """The desired motion along the scene's path for `sim`."""
@@ -219,6 +237,10 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
                 if not isinstance(arm_table[key], str) or not arm_table[key]:
                     raise ValueError(f"arm.{key} must be a link name, got {arm_table[key]!r}")
                 options[key] = arm_table[key]
+        if "floating_base" in arm_table:
+            if not isinstance(arm_table["floating_base"], bool):
+                raise ValueError("arm.floating_base must be true or false")
+            options["floating_base"] = arm_table["floating_base"]
         if "hydrodynamics" in arm_table:
             if not isinstance(arm_table["hydrodynamics"], bool):
                 raise ValueError("arm.hydrodynamics must be true or false")
@@ -227,6 +249,7 @@ def parse_scene(data: dict[str, Any], source: str) -> Scene:
             options["cylinders"] = _cylinders("arm.cylinders", arm_table["cylinders"])
         try:
             arm = _load(urdf, options, None)  # every refusal now, naming the URDF's problem
+            arm = arm[0] if options.get("floating_base") else arm
         except ValueError as err:
             raise ValueError(f"arm.urdf: {err}") from None
         with open(urdf, "rb") as f:

@@ -85,12 +85,16 @@ class VehicleScene(NamedTuple):
         return UvmsConfig(sim=sim, arm_model=self.arm_model, vehicle_motion=self.motion,
                           station_keeping=self.station_keeping)  # fmt: skip
 
-    def vehicle(self, arm: Arm, joints=None, trim: bool | None = None) -> Vehicle:
+    def vehicle(self, arm: Arm, joints=None, trim: bool | None = None, body=None) -> Vehicle:
         """The nominal vehicle for `arm` (its water), trimmed for it at `joints` (default
-        `self.trim`; the trim compiles a small program)."""
+        `self.trim`; the trim compiles a small program). `body`: a `FloatingBase` whose
+        mass, centre of gravity and inertia replace the hull's (a URDF's root link), the
+        hull's water and thrusters kept."""
         make_hull_, make_thrusters = _HULLS[self.hull]
         water = dict(fluid_density=float(arm.fluid_density), gravity=float(arm.gravity))
         hull = make_hull_(dtype=arm.dtype, **water)
+        if body is not None:
+            hull = hull.replace(mass=body.mass, center_of_gravity=body.com, inertia=body.inertia)
         if self.hull_overrides:
             hull = hull.replace(**{k: _array(v) for k, v in self.hull_overrides})
         thrusters = make_thrusters(dtype=arm.dtype)
@@ -152,9 +156,10 @@ def _overrides(where: str, table, keys) -> tuple:
     return tuple((k, _numbers(f"{where}.{k}", v)) for k, v in table.items())
 
 
-def parse_vehicle(table: dict[str, Any], arm: Arm, sim: SimConfig) -> VehicleScene:
+def parse_vehicle(table: dict[str, Any], arm: Arm, sim: SimConfig, body=None) -> VehicleScene:
     """The `[vehicle]` table, checked and its vehicle built once for `arm` (the config's
-    nominal arm), untrimmed, under the study's `sim`.
+    nominal arm, and `body`: its URDF's root link, for an arm with a floating base),
+    untrimmed, under the study's `sim`.
 
     Raises:
         ValueError: one line naming the first bad key, or what the hull, the thrusters,
@@ -201,7 +206,7 @@ def parse_vehicle(table: dict[str, Any], arm: Arm, sim: SimConfig) -> VehicleSce
     scene = VehicleScene(**fields)
     try:
         scene.loop_config(sim)
-        vehicle = scene.vehicle(arm, trim=False)  # the checks, nothing compiled
+        vehicle = scene.vehicle(arm, trim=False, body=body)  # the checks, nothing compiled
     except ValueError as err:
         raise ValueError(f"vehicle: {err}") from None
     if scene.trim and not float(vehicle.hull.buoyancy) > 0:
