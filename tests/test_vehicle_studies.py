@@ -49,7 +49,8 @@ def vehicle_sweep(tmp_path_factory):
 
 
 def _by_hand(row, arm, reference):
-    """The variant's plant, vehicle and gains built from the library's pieces directly."""
+    """The variant's plant, vehicle and gains built from the library's pieces directly (the
+    trim at the path's first sample, where the arm starts)."""
     vehicle = jv.make_vehicle(
         jv.heavy_vehicle_for_paper_arm(), thrusters=jv.heavy_vehicle_thrusters()
     )
@@ -78,12 +79,19 @@ def test_a_vehicle_sweep_is_each_variant_alone_on_a_vehicle_built_by_hand(vehicl
     reference = ja.make_reference(arm, config.sim)
     rows = [{k: v[i] for k, v in table.items()} for i in range(2)]
     built = [_by_hand(row, arm, reference) for row in rows]
-    plants, vehicles, gains = (
+    plants, vehicles, _ = (
         jax.tree.map(lambda *xs: np.stack(xs), *part) for part in zip(*built, strict=True)
     )
+    gains = built[0][2]  # designed for the nominal vehicle: the same for both
     cases = ja.stack([ja.paper_case(4)] * 2)
-    loop = ja.sim.UvmsConfig(sim=config.sim)
-    alone = ja.sim.simulate_uvms_batch(plants, vehicles, cases, reference, gains, loop, arm).metrics
+    # the sweep's own compiled program (the chunk runner: vmap(simulate_uvms) on the
+    # devices), run on these inputs instead of the sweep's
+    chunk = ja.sweep.prepare_chunk(ja.variants.make_variants(config, seed=3), [0, 1], reference,
+                                   size=2)  # fmt: skip
+    still = arm.replace(current_speed=0.0, current_heading=0.0)  # the model's: still water
+    mine = (plants, cases, reference, vehicles, gains, still)
+    placed = jax.tree.map(lambda x, like: jax.device_put(x, like.sharding), mine, chunk.args)
+    alone = jax.device_get(chunk.fn(*placed))
     columns = ja.METRIC_COLUMNS + ja.sim.VEHICLE_COLUMNS
     for column, field, _ in columns:
         np.testing.assert_allclose(table[column], np.asarray(getattr(alone, field)), rtol=1e-9,

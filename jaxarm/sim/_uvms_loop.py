@@ -16,8 +16,9 @@ What the arm's controller knows of the vehicle (`ArmModel`):
   state: the joint rows of the whole system's bias minus the fixed-base arm's (the base's
   tilt in the weights and buoyancy, its twist in the Coriolis and water terms). Neither
   knows the base's acceleration.
-`VehicleMotion.HELD` holds the vehicle ideally still (its rows of v̇ zero): the arm alone on
-a fixed base, the reference against which the free vehicle's figures are read.
+`VehicleMotion.HELD` holds the vehicle ideally still: the arm on a fixed base, its joints
+moved by the fixed-base plant's pass (bit for bit `simulate`'s loop), the reference against
+which the free vehicle's figures are read.
 
 The path is the arm's reference in frame 0 at the vehicle's start pose (the identity: frame 0
 at the mount); the tool error is the world distance from the tool to it. The case's
@@ -90,7 +91,7 @@ class UvmsConfig:
         station_keeping: the vehicle's PID on (default) or its thrusters idle.
         added_mass_current: `jaxarm.vehicle.uvms_terms`'s reading of the current in the
             links' added-mass terms: "relative" (default, Galilean) or "ignored" (the
-            fixed-base plant's: a held vehicle in a current is then the fixed-base arm).
+            fixed-base plant's). A held vehicle runs the fixed-base plant itself.
     """
 
     sim: SimConfig = SimConfig(horizon=10.0, path_duration=1000.0, record=True)

@@ -51,7 +51,12 @@ def station_gains_for(arm: Arm, vehicle: Vehicle, bandwidth=DEFAULT_BANDWIDTH) -
     per axis, on the diagonal of the whole system's base block of M + M_A at the start
     (the arm at rest at zero joint angles: its inertia about CO counts, not the hull's
     alone), and the integral's wrench clamped at what the thrusters can give per axis,
-    Σ_i |B_ij| t_max,i."""
+    Σ_i |B_ij| t_max,i. One compiled program (per arm structure), not eager steps."""
+    return _station_gains(arm, vehicle, jnp.asarray(bandwidth, arm.dtype))
+
+
+@lazy_jit
+def _station_gains(arm: Arm, vehicle: Vehicle, bandwidth) -> PIDGains:
     dtype = arm.dtype
     terms = uvms_terms(
         arm, vehicle, _start_configuration(arm), jnp.zeros(arm.num_joints + 6, dtype)

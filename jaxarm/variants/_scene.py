@@ -27,10 +27,12 @@ folder is made; every error names the key.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from typing import Any, NamedTuple
 
+import jax
 import numpy as np
 
 from ..base._errors import InputError
@@ -104,6 +106,12 @@ class Scene(NamedTuple):
             return make_reference(arm, sim)
         path = make_path(self.segments, dtype=arm.dtype)
         return make_reference(arm, sim, path, **self.path_options)
+
+    def start_joints(self, arm: Arm, sim: SimConfig) -> jax.Array:
+        """The joints where the path starts (the IK of its first sample), from a reference
+        over one record interval: the first sample of any horizon's."""
+        first = dataclasses.replace(sim, horizon=sim.record_interval)
+        return self.reference(arm, first).q[0]
 
     def record(self) -> dict | None:
         """What decides the results, as plain JSON data (None for the paper's)."""

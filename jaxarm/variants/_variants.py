@@ -144,8 +144,7 @@ def make_variants(
     base = jax.tree.map(lambda *xs: np.stack([np.asarray(x) for x in xs]), *cases)
     vehicle = station = None
     if config.scene.vehicle is not None:  # trimmed for the arm where the path starts
-        start = config.scene.reference(arm, config.sim).q[0]
-        vehicle = config.scene.vehicle_for(arm, start)
+        vehicle = config.scene.vehicle_for(arm, config.scene.start_joints(arm, config.sim))
         station = config.scene.vehicle.gains(arm, vehicle)
         if gains is not None and gains.station is not None:  # tuned beside the arm's
             station = station._replace(**{k: np.asarray(v) for k, v in gains.station.items()})
