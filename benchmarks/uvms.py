@@ -1,28 +1,33 @@
 """The arm on its vehicle: the scenario's tool error, and the loop's cost beside the fixed arm.
 
-    python benchmarks/uvms.py [--horizon 20] [--step 0.005] [--speed-horizon 1] [--batches 1,1024]
+    python benchmarks/uvms.py [--horizon 20] [--step 0.0025] [--speed-horizon 1] [--batches 1,1024]
                               [--json PATH]
 
 Scenario: the paper's arm in a 0.3 m/s current (world x) on `heavy_vehicle_for_paper_arm`
 with `heavy_vehicle_thrusters`, trimmed for the arm's start (`trimmed_vehicle`), station
 keeping by `station_gains_for`; case 4 over `--horizon` s (the path timed over 1000 s, its
-disturbances on after 0.1 s), RK4 at `--step` s (0.005: at 0.01 RK4's stability watch
-flags the free vehicle, whose joints' effective inertia is smaller). Three runs: the vehicle
-held ideally still (the arm on a fixed base), free with the arm's controller unaware of it
-("fixed-base" model), free with its model aware ("vehicle-aware"). Per run: the tool's
+disturbances on after 0.1 s), RK4 at `--step` s (0.0025: RK4's stability watch flags
+the free vehicle, whose joints' effective inertia is smaller, at 0.01 s and at 0.005 s).
+Three runs: the vehicle held ideally still (the arm on a fixed base), free with the arm's
+controller unaware of it ("fixed-base" model), free with its model aware
+("vehicle-aware"). Per run: the tool's
 world error (RMS, largest), the vehicle's largest offset and tilt, the records whose
 allocation saturated, E_f, and whether RK4's stability watch flagged the run
 (`integration_limit`).
 
 Speed: `--batches` copies of case 4 over `--speed-horizon` s, the free vehicle-unaware
-loop against the fixed-base loop (`simulate_batch`) on the same arm, reference and step:
-compile (trace, lower and compile under jaxarm's options) and run (best of 3) apart, and
-the cost per variant-step's ratio.
+loop and the held one against the fixed-base loop (`simulate_batch`) on the same arm,
+reference and step: compile (trace, lower and compile under jaxarm's options) and run (best
+of 3) apart, and the cost per variant-step's ratios. The held loop makes the fixed-base pass
+alone (the controller's model is the plant's pass, as on the fixed base) with the vehicle's
+states, thrusters and station keeper beside it; the free one adds the whole system's pass and
+its 12 x 12 solve: the two ratios part the cost between them.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import time
 
@@ -33,6 +38,7 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 
 from _common import best_of, machine  # noqa: E402
+from run import git_state  # noqa: E402
 
 import jaxarm as ja  # noqa: E402
 from jaxarm import vehicle as jv  # noqa: E402
@@ -95,6 +101,7 @@ def speed(horizon: float, step: float, batches: list[int]) -> list[dict]:
     sim = ja.SimConfig(horizon=horizon, step=step, path_duration=1000.0, record=False)
     reference = ja.make_reference(arm, sim)
     config = ja.sim.UvmsConfig(sim=sim)
+    held = ja.sim.UvmsConfig(sim=sim, vehicle_motion="held")
     options = ja.base.compiler_options()
     uvms = jax.jit(ja.sim.vmap_simulate_uvms(False, False), static_argnums=5,
                    compiler_options=options)  # fmt: skip
@@ -105,13 +112,17 @@ def speed(horizon: float, step: float, batches: list[int]) -> list[dict]:
         cases = ja.stack([case] * b)
         steps = b * sim.num_records * sim.substeps
         c_u, r_u = timed(uvms, arm, vehicle, cases, reference, gains, config, None)
+        c_h, r_h = timed(uvms, arm, vehicle, cases, reference, gains, held, None)
         c_f, r_f = timed(fixed, arm, cases, reference, sim, None, None)
-        rows.append(dict(batch=b, uvms_compile_s=c_u, uvms_run_s=r_u, fixed_compile_s=c_f,
-                         fixed_run_s=r_f, uvms_variant_steps_per_s=steps / r_u,
-                         fixed_variant_steps_per_s=steps / r_f, cost_ratio=r_u / r_f))  # fmt: skip
+        rows.append(dict(batch=b, uvms_compile_s=c_u, uvms_run_s=r_u, held_compile_s=c_h,
+                         held_run_s=r_h, fixed_compile_s=c_f, fixed_run_s=r_f,
+                         uvms_variant_steps_per_s=steps / r_u,
+                         fixed_variant_steps_per_s=steps / r_f, cost_ratio=r_u / r_f,
+                         held_cost_ratio=r_h / r_f))  # fmt: skip
         print(
-            f"  batch {b}: vehicle-arm compile {c_u:.1f} s, run {r_u:.3f} s; fixed arm "
-            f"compile {c_f:.1f} s, run {r_f:.3f} s; cost per step {r_u / r_f:.2f}x",
+            f"  batch {b}: vehicle-arm compile {c_u:.1f} s, run {r_u:.3f} s; held {c_h:.1f} s, "
+            f"{r_h:.3f} s; fixed arm compile {c_f:.1f} s, run {r_f:.3f} s; cost per step "
+            f"{r_u / r_f:.2f}x (held {r_h / r_f:.2f}x)",
             flush=True,
         )
     return rows
@@ -120,7 +131,7 @@ def speed(horizon: float, step: float, batches: list[int]) -> list[dict]:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--horizon", type=float, default=20.0)
-    ap.add_argument("--step", type=float, default=0.005)
+    ap.add_argument("--step", type=float, default=0.0025)
     ap.add_argument("--speed-horizon", type=float, default=1.0)
     ap.add_argument("--batches", default="1,1024")
     ap.add_argument("--json")
@@ -132,8 +143,11 @@ def main():
     speeds = speed(args.speed_horizon, args.step, [int(b) for b in args.batches.split(",")])
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(dict(benchmark="uvms", machine=machine(), settings=vars(args),
-                           scenario=rows, speed=speeds), f, indent=1)  # fmt: skip
+            versions = {p: importlib.metadata.version(p) for p in ("jaxarm", "jax", "jaxlib",
+                                                                  "numpy")}  # fmt: skip
+            json.dump(dict(benchmark="uvms", machine=machine(), git=git_state(),
+                           versions=versions, settings=vars(args), scenario=rows,
+                           speed=speeds), f, indent=1)  # fmt: skip
 
 
 if __name__ == "__main__":
