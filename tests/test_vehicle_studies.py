@@ -166,23 +166,12 @@ def test_a_floating_base_needs_a_vehicle_and_gives_it_its_body(tmp_path, capsys)
 
 # 0.3 s of case 4 on the work-class vehicle, for the worst case and the tuning (long tier:
 # each compiles the whole loop's gradient, about two minutes here)
-VEHICLE_BOX = """
-[sweep]
-name = "vehicle-box"
-controllers = [4]
-variants = 2
-
-[sim]
-horizon = 0.3
-step = 0.005
-
-[vehicle]
-hull = "work-class"
-
-[params]
-vehicle_added_mass = { dist = "uniform", low = 0.7, high = 1.3 }
-current_speed = { dist = "uniform", low = 0.2, high = 0.5 }
-"""
+VEHICLE_BOX = (
+    VEHICLE_SWEEP.replace('name = "on-vehicle"', 'name = "vehicle-box"')
+    .replace("chunk = 2\nplots = false\n", "")
+    .split("vehicle_buoyancy_offset_z")[0]
+    + 'current_speed = { dist = "uniform", low = 0.2, high = 0.5 }\n'
+)  # the sweep's settings, two continuous parameters
 
 
 @pytest.mark.long

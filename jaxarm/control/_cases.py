@@ -286,9 +286,7 @@ class TunedGains(NamedTuple):
     Attributes:
         controller: the paper case they were tuned for.
         gains: Table 2 names -> values.
-        station: the station keeper's gains tuned beside them on a vehicle (a `PIDGains`
-            field -> (6,) values: kp, ki, kd, integral_limit), or None; a study on a
-            vehicle runs its station keeper with them, a fixed base has none to run.
+        station: the station keeper's tuned `PIDGains` fields (on a vehicle), or None.
     """
 
     controller: int

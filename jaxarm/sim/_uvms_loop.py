@@ -150,8 +150,7 @@ class UvmsSignals(NamedTuple):
 
 
 class UvmsRollout(NamedTuple):
-    """Result of `simulate_uvms`: records (None when `config.sim.record` is False) and
-    metrics."""
+    """`simulate_uvms`'s records (None unless `config.sim.record`) and metrics."""
 
     records: UvmsRecords | None
     metrics: UvmsMetrics
@@ -180,6 +179,7 @@ def uvms_field(
     # Held ideally still, the vehicle is a fixed base: the joints move by the fixed-base
     # plant's pass, and the whole system's is needed only for what an aware model knows.
     system = not held or aware
+    reading = config.added_mass_current
 
     def derivative(u: Instant, x: UvmsState):
         t, desired = u.t, u.desired
@@ -188,8 +188,7 @@ def uvms_field(
         terms = None
         if system:
             with jax.named_scope("uvms_terms"):
-                terms = uvms_terms(arm, vehicle, q, v, t,
-                                   added_mass_current=config.added_mass_current)  # fmt: skip
+                terms = uvms_terms(arm, vehicle, q, v, t, added_mass_current=reading)
         plant_pass = []  # the plant's fixed-base terms, when the model's pass is the plant's
 
         def model(qd_r, t):
@@ -276,9 +275,8 @@ def simulate_uvms(
         reference: from `make_reference(arm, config.sim)`.
         gains: the station-keeping PID's (`station_gains_for(arm, vehicle)`).
         config: `UvmsConfig`.
-        model_arm: the arm the arm controller's model is built on (default: the plant's
-            own, in still water), as `simulate` takes it; it must share the plant's
-            kinematics (its frame-0 tool position and Jacobian are the model pass's).
+        model_arm: the arm controller's model's arm, as `simulate` takes it (default: the
+            plant's, in still water); it shares the plant's kinematics (lengths, mount).
     """
     sim = config.sim
     dtype = arm.dtype

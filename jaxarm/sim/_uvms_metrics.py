@@ -48,29 +48,19 @@ class UvmsRecords(NamedTuple):
         return self.tool
 
 
-class UvmsMetrics(NamedTuple):
+# The fixed-base loop's fields, then the vehicle's: one flat record, as a study stores it.
+_FIELDS = (*Metrics._fields, "tool_error_max", "vehicle_offset_max", "vehicle_tilt_max",
+           "saturation_fraction")  # fmt: skip
+
+
+class UvmsMetrics(NamedTuple("UvmsMetricsFields", [(name, jax.Array) for name in _FIELDS])):
     """A run's figures over its record instants, t = 0 included: the fixed-base loop's
     `Metrics` fields (e_x ... integration_limit, on the tool's world error; see `Metrics`),
     then the tool error's largest value (m), the vehicle's largest distance from its start
     (m) and tilt from level (rad), and the fraction of records whose allocation saturated.
     `diverged` also counts a vehicle state that went NaN or inf."""
 
-    e_x: jax.Array
-    e_y: jax.Array
-    e_z: jax.Array
-    e_t: jax.Array
-    e_f: jax.Array
-    max_error_after_onset: jax.Array
-    settling_time: jax.Array
-    peak_torque: jax.Array
-    torque_variation: jax.Array
-    diverged: jax.Array
-    evaluations: jax.Array
-    integration_limit: jax.Array
-    tool_error_max: jax.Array
-    vehicle_offset_max: jax.Array
-    vehicle_tilt_max: jax.Array
-    saturation_fraction: jax.Array
+    __slots__ = ()
 
     @property
     def tool_error_rms(self) -> jax.Array:
