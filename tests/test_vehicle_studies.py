@@ -219,3 +219,23 @@ def test_tuning_both_controllers_on_the_vehicle_from_the_command_line(tmp_path, 
     # a sweep with those gains runs the tuned station keeper
     with_gains = ja.variants.make_variants(config, gains=tuned)
     np.testing.assert_array_equal(with_gains.station_gains.kp, tuned.station["kp"])
+
+
+def test_tuned_station_gains_decide_a_vehicle_sweep_and_its_identity(tmp_path):
+    """A gains file's station gains run the vehicle's station keeper and enter the sweep's
+    manifest: a folder swept with other station gains is another sweep, not resumed."""
+    from jaxarm.control import TunedGains
+    from jaxarm.io._store import sweep_id
+    from jaxarm.sweep._sweep import _manifest
+
+    config = tmp_path / "on-vehicle.toml"
+    config.write_text(VEHICLE_SWEEP)
+    sweep = ja.variants.load_sweep_config(str(config))
+    designed = ja.variants.make_variants(sweep).station_gains
+    ids = set()
+    for factor in (1.0, 1.5):
+        station = {k: (np.asarray(v) * factor).tolist() for k, v in designed._asdict().items()}
+        variants = ja.variants.make_variants(sweep, gains=TunedGains(4, {"c1": 9.0}, station))
+        np.testing.assert_array_equal(variants.station_gains.kp, designed.kp * factor)
+        ids.add(sweep_id(_manifest(variants)))
+    assert len(ids) == 2

@@ -217,9 +217,19 @@ def _manifest(variants: Variants) -> dict:
         else dict(
             controller=variants.gains.controller,
             gains={k: np.asarray(v).tolist() for k, v in sorted(variants.gains.gains.items())},
+            **_station_record(variants),
         ),
         dtype=str(variants.dtype),
     )
+
+
+def _station_record(variants: Variants) -> dict:
+    """The tuned station gains a vehicle sweep runs (they decide its results), or nothing:
+    a fixed base, or gains tuned without them, keeps the manifest it always had."""
+    station = variants.gains.station
+    if station is None or variants.config.scene.vehicle is None:
+        return {}
+    return dict(station={k: np.asarray(v).tolist() for k, v in sorted(station.items())})
 
 
 def _worst_records(variants: Variants, table: dict, worst: dict[int, int]) -> dict[int, object]:
