@@ -89,6 +89,9 @@ def assert_same_table(table, expected):
                                        err_msg=name)  # fmt: skip
 
 
+@pytest.mark.long  # 80 s of the default run's 10-minute budget; the default tier keeps
+# multi-process mode's interruption and resume (tests/test_interrupt.py), the refusal of a
+# process that disagrees (below) and the sharded sweep in one process (tests/test_sweep.py)
 def test_two_processes_equal_one_also_after_a_kill(tmp_path, one_process, config):
     # Both chunks come from pairs of processes: the first from a pair killed right after
     # writing it, the second from the pair restarted on the same folder, which must
