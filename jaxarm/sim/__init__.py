@@ -32,7 +32,6 @@ from ._segments import Path as Path
 from ._segments import make_path as make_path
 from ._segments import paper_path as paper_path
 from ._uvms_loop import UvmsConfig as UvmsConfig
-from ._uvms_loop import UvmsRollout as UvmsRollout
 from ._uvms_loop import UvmsState as UvmsState
 from ._uvms_loop import simulate_uvms as simulate_uvms
 from ._uvms_loop import simulate_uvms_batch as simulate_uvms_batch
@@ -41,6 +40,7 @@ from ._uvms_loop import vmap_simulate_uvms as vmap_simulate_uvms
 from ._uvms_metrics import VEHICLE_COLUMNS as VEHICLE_COLUMNS
 from ._uvms_metrics import UvmsMetrics as UvmsMetrics
 from ._uvms_metrics import UvmsRecords as UvmsRecords
+from ._uvms_metrics import UvmsRollout as UvmsRollout
 from ._uvms_setup import station_gains_for as station_gains_for
 from ._uvms_setup import trimmed_vehicle as trimmed_vehicle
 from ._vehicle_config import StationConfig as StationConfig

@@ -66,8 +66,8 @@ from ._config import SimConfig
 from ._path import Reference, check_reference_for
 from ._stepping import Instant, advancer
 from ._uvms_metrics import (
-    UvmsMetrics,
     UvmsRecords,
+    UvmsRollout,
     uvms_metrics,
     vehicle_accumulate,
     vehicle_start,
@@ -149,17 +149,15 @@ class UvmsSignals(NamedTuple):
     f_ext: jax.Array
 
 
-class UvmsRollout(NamedTuple):
-    """`simulate_uvms`'s records (None unless `config.sim.record`) and metrics."""
-
-    records: UvmsRecords | None
-    metrics: UvmsMetrics
+def _on_body(vehicle: Vehicle, frame0_point: jax.Array) -> jax.Array:
+    """A point given in the arm's frame 0, in the vehicle's body frame (from CO)."""
+    return vehicle.mount_offset + vehicle.mount_rotation @ frame0_point
 
 
 def _world(state: UvmsState, vehicle: Vehicle, frame0_point: jax.Array) -> jax.Array:
     """A point given in the arm's frame 0, in the world."""
-    local = vehicle.mount_offset + vehicle.mount_rotation @ frame0_point
-    return state.position + rotation_from_quaternion(state.quaternion) @ local
+    rotation = rotation_from_quaternion(state.quaternion)
+    return state.position + rotation @ _on_body(vehicle, frame0_point)
 
 
 def uvms_field(
@@ -215,7 +213,7 @@ def uvms_field(
         # axes on the joints; what the arm's joints feel adds to their torque
         rotation = rotation_from_quaternion(x.quaternion)
         f_base = rotation.T @ f_ext
-        tool_base = vehicle.mount_offset + vehicle.mount_rotation @ fixed.position
+        tool_base = _on_body(vehicle, fixed.position)
         on_vehicle = jnp.concatenate([f_base, cross(tool_base, f_base)])
         on_joints = fixed.joint_torque(vehicle.mount_rotation.T @ f_base)
         if config.station_keeping:
@@ -298,7 +296,7 @@ def simulate_uvms(
     def record(carry, row):
         x, acc, on_vehicle, k, solver = carry
         x_next, signals, solver, effort = advance(x, row, solver)
-        desired = vehicle.mount_offset + vehicle.mount_rotation @ reference.position[k]
+        desired = _on_body(vehicle, reference.position[k])  # the start pose: the world's
         error = signals.tool - desired
         f_hat = x.arm_controller.force
         acc = _metrics.accumulate(

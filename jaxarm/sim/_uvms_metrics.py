@@ -113,3 +113,10 @@ def uvms_metrics(arm: Metrics, max_error, vehicle: VehicleAccumulator, count: in
         vehicle_tilt_max=vehicle.tilt,
         saturation_fraction=vehicle.saturated / count,
     )
+
+
+class UvmsRollout(NamedTuple):
+    """`simulate_uvms`'s records (None unless `config.sim.record`) and metrics."""
+
+    records: UvmsRecords | None
+    metrics: UvmsMetrics

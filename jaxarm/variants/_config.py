@@ -31,7 +31,7 @@ from ..sim._config import PAPER_DURATION
 from ..sim._metrics import METRIC_COLUMNS, Metrics
 from ..sim._uvms_metrics import VEHICLE_COLUMNS, UvmsMetrics
 from ._distributions import KINDS, Distribution, grid_size
-from ._params import PARAMS
+from ._params import PARAMS, _steps
 from ._scene import Scene, parse_scene
 from ._validate import controllers as _controllers
 from ._validate import is_number as _is_number
@@ -210,9 +210,9 @@ def check_vehicle_params(params: dict[str, Distribution], vehicle) -> None:
 def thruster_index(name: str) -> int | None:
     """thruster3_efficiency -> 2; None for any other parameter."""
     target = PARAMS[name].targets[0]
-    if target.startswith("vehicle.thrusters.") and target.endswith("]"):
-        return int(target.rsplit("[", 1)[1][:-1])
-    return None
+    if not target.startswith("vehicle.thrusters."):
+        return None
+    return _steps(target)[-1][1]  # the path's last index, or None for every thruster
 
 
 def parse_sweep_config(data: dict, source: str = "<config>") -> SweepConfig:

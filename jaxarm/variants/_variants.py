@@ -174,6 +174,12 @@ def run_values(variants: Variants, rows) -> dict[str, np.ndarray]:
     return values
 
 
+def _per_run(tree, rows: np.ndarray):
+    """`tree` (a nominal arm or vehicle) copied once per run, NumPy leaves of leading axis
+    len(rows), for the parameters to set run by run."""
+    return jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + np.shape(x)).copy(), tree)
+
+
 def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> VariantBatch:
     """The runs `rows` of the sweep as one batch.
 
@@ -192,17 +198,8 @@ def variant_batch(variants: Variants, rows, unapplied: tuple[str, ...] = ()) -> 
     count = len(config.controllers)
     variant, which = rows // count, rows % count
     cases = jax.tree.map(lambda x: x[which], variants.base)
-    nominal = jax.tree.map(np.asarray, variants.arm)
-    arms = (
-        jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + x.shape).copy(), nominal)
-        if config.plant_varies
-        else None
-    )
-    vehicles = (
-        jax.tree.map(lambda x: np.broadcast_to(x, rows.shape + x.shape).copy(), variants.vehicle)
-        if config.vehicle_varies
-        else None
-    )
+    arms = _per_run(variants.arm, rows) if config.plant_varies else None
+    vehicles = _per_run(variants.vehicle, rows) if config.vehicle_varies else None
     values = run_values(variants, rows)
     for name, v in values.items():
         if name not in unapplied:

@@ -123,9 +123,10 @@ def _array(value) -> np.ndarray:
 
 
 def _plain(v):
-    if isinstance(v, str | bool):
-        return str(v) if isinstance(v, str) else v
-    return np.asarray(v).tolist()
+    """A field as JSON data: an enum as its string, a flag as it is, numbers as lists."""
+    if isinstance(v, str):
+        return str(v)
+    return v if isinstance(v, bool) else np.asarray(v).tolist()
 
 
 def _frozen(value):
